@@ -36,7 +36,7 @@ setup(
     description='Two-stage clustering of human preferences for proactive part fetching.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['assembly_assist = assembly_assist.cli:main']
-        + [f'{exe} = {PACKAGE}.{module}:main' for exe, module in NODES.items()],
+        'console_scripts': ['assembly_assist = assembly_assist.cli.main:main']
+        + [f'{exe} = {PACKAGE}.ros.{module}:main' for exe, module in NODES.items()],
     },
 )

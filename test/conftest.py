@@ -15,11 +15,11 @@ from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
-from assembly_assist.demos import load_demonstrations  # noqa: E402
-from assembly_assist.ros_util import (ACTION_QOS, LATCHED_QOS, RESET_SERVICE,  # noqa: E402
-                                      TOPICS, local_ros_env, qos_profile, start_process,
-                                      stop_process, subscriber_qos)
-from assembly_assist.task import load_task  # noqa: E402
+from assembly_assist.interfaces import ACTION_QOS, LATCHED_QOS, RESET_SERVICE, TOPICS
+from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
+from assembly_assist.io.task_file import load_task  # noqa: E402
+from assembly_assist.ros.node_util import qos_profile, subscriber_qos
+from assembly_assist.ros.processes import local_ros_env, start_process, stop_process
 
 ROOT = Path(__file__).resolve().parent.parent
 TASK = ROOT / 'config/tasks/shelf_game.yaml'
@@ -46,15 +46,16 @@ def held_out(demos):
 @pytest.fixture(scope='session')
 def model_path(task, demos, tmp_path_factory):
     """A model trained on every shelf-game user but the held-out one."""
-    from assembly_assist.model import train
+    from assembly_assist.io.model_file import save_model
+    from assembly_assist.method.model import train
     path = tmp_path_factory.mktemp('model') / 'shelf_game.json'
-    train(task, [d for d in demos if d.user != HELD_OUT]).save(path)
+    save_model(train(task, [d for d in demos if d.user != HELD_OUT]), path)
     return path
 
 
 @pytest.fixture(scope='session')
 def model(model_path):
-    from assembly_assist.model import load_model
+    from assembly_assist.io.model_file import load_model
     return load_model(model_path)
 
 
@@ -210,7 +211,7 @@ def probe(request):
 
 def offline_texts(model, tokens, seed=0, resets_at_completion=True):
     """The prediction texts an OnlineSession gives: first, then after each primary action."""
-    from assembly_assist.inference import OnlineSession
+    from assembly_assist.method.session import OnlineSession
     session = OnlineSession(model, seed=seed)
     texts = [session.prediction.text()]
     for token in tokens:

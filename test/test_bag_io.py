@@ -13,10 +13,10 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from rosbags.rosbag2.errors import ReaderError  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from assembly_assist.bag_io import (BagError, SessionRecorder, bag_messages,  # noqa: E402
-                                    decode_string, read_session_bags, split_sessions)
-from assembly_assist.demos import load_demonstrations  # noqa: E402
-from assembly_assist.ros_util import TOPICS  # noqa: E402
+from assembly_assist.interfaces import TOPICS  # noqa: E402
+from assembly_assist.io.bags import BagError, SessionRecorder, bag_messages, decode_string
+from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
+from assembly_assist.io.session_bags import read_session_bags, split_sessions
 
 DOMAIN_ID = 72
 PRIMARY, SECONDARY, PREDICTION = (TOPICS[k] for k in (
@@ -60,8 +60,9 @@ def test_assumed_steps_follow_the_recorded_choice(tmp_path, task):
 
 
 def test_inputs_the_node_rejects_are_skipped_and_sessions_split():
-    from assembly_assist.task import load_task
     from conftest import TASK
+
+    from assembly_assist.io.task_file import load_task
     task = load_task(TASK)
     messages = [('prediction_topic', 'NOOP'),
                 ('secondary_action_topic', 'lr_left'), ('primary_action_topic', 'cl'),
@@ -94,8 +95,8 @@ def test_bag_cut_short_is_read_up_to_its_last_message(tmp_path, task):
 def test_sigkilled_recorder_leaves_a_trainable_bag(tmp_path, task, demos):
     script = textwrap.dedent(f'''
         import sys, time
-        from assembly_assist.bag_io import SessionRecorder
-        from assembly_assist.ros_util import TOPICS
+        from assembly_assist.io.bags import SessionRecorder
+        from assembly_assist.interfaces import TOPICS
         recorder = SessionRecorder({str(tmp_path)!r}, TOPICS, {{'task': 'shelf_game'}})
         recorder.new_session('NOOP', time.time_ns())
         for token in ['cl', 'cr', 's1l']:
@@ -113,7 +114,7 @@ def test_sigkilled_recorder_leaves_a_trainable_bag(tmp_path, task, demos):
         proc.stdout.close()
     [demo] = load_demonstrations([tmp_path], task)
     assert demo.tokens == ('cl', 'cr', 's1l') and not demo.meta['complete']
-    from assembly_assist.model import train
+    from assembly_assist.method.model import train
     assert train(task, demos + [demo]).task.name == 'shelf_game'
 
 

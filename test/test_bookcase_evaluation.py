@@ -2,11 +2,12 @@
 from collections import Counter
 from pathlib import Path
 
-from assembly_assist.bookcase import DOMINANT_ORDERS, generate_users
-from assembly_assist.demos import check_demonstration, load_demonstrations
-from assembly_assist.evaluation import evaluate
-from assembly_assist.model import person_of, train
-from assembly_assist.task import load_task
+from assembly_assist.io.demonstrations import load_demonstrations
+from assembly_assist.io.task_file import load_task
+from assembly_assist.method.bookcase import DOMINANT_ORDERS, generate_users
+from assembly_assist.method.demonstration import check_demonstration
+from assembly_assist.method.evaluation import evaluate
+from assembly_assist.method.model import person_of, train
 
 ROOT = Path(__file__).resolve().parent.parent
 BOOKCASE = load_task(ROOT / 'config/tasks/bookcase.yaml')

@@ -9,8 +9,9 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from assembly_assist.ros_util import start_process, stop_process  # noqa: E402
 from conftest import launcher, node_env  # noqa: E402
+
+from assembly_assist.ros.processes import start_process, stop_process  # noqa: E402
 
 DOMAIN_ID = 74
 
@@ -53,7 +54,7 @@ def test_bringup_stops_when_a_node_cannot_start(tmp_path):
 
 
 def test_demo_runs_end_to_end(tmp_path):
-    result = subprocess.run([sys.executable, '-m', 'assembly_assist.cli', 'demo', '--rate', '20',
+    result = subprocess.run([sys.executable, '-m', 'assembly_assist.cli.main', 'demo', '--rate', '20',
                              '--work-dir', str(tmp_path)], env=node_env(DOMAIN_ID),
                             capture_output=True, text=True, timeout=120, start_new_session=True)
     assert result.returncode == 0, result.stdout + result.stderr

@@ -10,7 +10,7 @@ SHELF = ['--task', str(ROOT / 'config/tasks/shelf_game.yaml'),
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, '-m', 'assembly_assist.cli', *map(str, args)],
+    return subprocess.run([sys.executable, '-m', 'assembly_assist.cli.main', *map(str, args)],
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
 
 

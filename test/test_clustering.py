@@ -5,7 +5,7 @@ from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.spatial.distance import pdist, squareform
 from sklearn.metrics import calinski_harabasz_score
 
-from assembly_assist.clustering import cluster_sequences, cut_scores, variance_ratio
+from assembly_assist.method.clustering import cluster_sequences, cut_scores, variance_ratio
 
 
 @pytest.mark.parametrize('seed', [0, 1, 2])

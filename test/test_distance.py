@@ -1,11 +1,16 @@
 """The modified Levenshtein distance (Sec. III-B): insert, delete, adjacent shift, cost 1 each."""
 from collections import deque
 
-from hypothesis import given, settings, strategies as st
-
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.distance import squareform
 
-from assembly_assist.distance import condensed_distances, distance, distances_to, pair_distances
+from assembly_assist.method.distance import (
+    condensed_distances,
+    distance,
+    distances_to,
+    pair_distances,
+)
 
 
 def _neighbours(text, alphabet):

@@ -23,16 +23,22 @@ import yaml  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from rclpy.executors import MultiThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
+from rclpy.qos import (  # noqa: E402
+    DurabilityPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
 
-from assembly_assist import kinematics  # noqa: E402
-from assembly_assist.fetch_planner_node import FetchPlannerNode, parse_step  # noqa: E402
-from assembly_assist.kinematics import JOINT_NAMES  # noqa: E402
-from assembly_assist.sim_arm_node import SimArmNode, parse_trajectory  # noqa: E402
-from assembly_assist.workcell import bundled_path, load_workcell  # noqa: E402
+from assembly_assist.io.resources import bundled_path  # noqa: E402
+from assembly_assist.planner import kinematics  # noqa: E402
+from assembly_assist.planner.kinematics import JOINT_NAMES  # noqa: E402
+from assembly_assist.planner.workcell import load_workcell  # noqa: E402
+from assembly_assist.ros.fetch_planner_node import FetchPlannerNode  # noqa: E402
+from assembly_assist.ros.sim_arm_node import SimArmNode, parse_trajectory  # noqa: E402
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -135,19 +141,13 @@ def ros(fast_workcell):
         rclpy.try_shutdown(context=context)
 
 
-def test_parse_step_splits_part_types_and_abstains():
-    assert parse_step('shelf') == ['shelf']
-    assert parse_step(' long_column, short_column ') == ['long_column', 'short_column']
-    assert parse_step('NOOP') == [] and parse_step('') == [] and parse_step('  ') == []
-
-
 def point(positions, seconds):
     return JointTrajectoryPoint(positions=positions, velocities=[0.0] * len(positions),
                                 time_from_start=rclpy.duration.Duration(seconds=seconds).to_msg())
 
 
 def test_a_new_prediction_replaces_waiting_predicted_fetches_but_not_requests():
-    from assembly_assist.fetch_planner_node import PREDICTED, REQUESTED, queue_fetches
+    from assembly_assist.planner.fetch_queue import PREDICTED, REQUESTED, queue_fetches
     queue, dropped = queue_fetches([], ['long_column', 'short_column'], PREDICTED, True)
     queue, dropped = queue_fetches(queue, ['shelf'], REQUESTED, True)
     assert dropped == [] and [p for p, _ in queue] == ['long_column', 'short_column', 'shelf']
@@ -192,7 +192,7 @@ def test_unknown_part_reports_failure_with_reason(ros):
     probe.request.publish(String(data='unicorn'))
     wait_for(lambda: probe.status('failed', 'unicorn') is not None, 15, "a 'failed' status for unicorn")
     status, values = probe.status('failed', 'unicorn')
-    assert status.name == 'fetch_planner' and status.level == DiagnosticStatus.ERROR
+    assert status.name == 'fetch_planner_node' and status.level == DiagnosticStatus.ERROR
     assert "unknown part 'unicorn'" in values['reason']
 
 
@@ -226,7 +226,7 @@ def test_predicted_shelf_is_fetched_and_executed(ros):
 def test_bad_workcell_exits_with_one_line_and_no_traceback(tmp_path):
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID + 1), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     process = subprocess.Popen(
-        [sys.executable, '-m', 'assembly_assist.fetch_planner_node', '--ros-args',
+        [sys.executable, '-m', 'assembly_assist.ros.fetch_planner_node', '--ros-args',
          '-p', f'workcell:={tmp_path / "missing.yaml"}'],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
     try:

@@ -10,14 +10,14 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 import pytest  # noqa: E402
+from conftest import ROOT, node_env, offline_texts  # noqa: E402
 from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from assembly_assist.bag_io import read_session_bags  # noqa: E402
-from assembly_assist.demos import load_demonstrations  # noqa: E402
-from assembly_assist.inference import OnlineSession  # noqa: E402
-from assembly_assist.ros_util import TOPICS  # noqa: E402
-from conftest import ROOT, node_env, offline_texts  # noqa: E402
+from assembly_assist.interfaces import TOPICS  # noqa: E402
+from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
+from assembly_assist.io.session_bags import read_session_bags  # noqa: E402
+from assembly_assist.method.session import OnlineSession  # noqa: E402
 
 DOMAIN_ID = 71
 
@@ -155,7 +155,7 @@ def test_sigkill_mid_session_leaves_a_bag_to_train_on(start_node, probe, model, 
     [demo] = load_demonstrations([tmp_path / 'bags'], task)
     assert demo.tokens == offline.history and not demo.meta['complete']
     out = tmp_path / 'retrained.json'
-    subprocess.run([sys.executable, '-m', 'assembly_assist.cli', 'train', '--task',
+    subprocess.run([sys.executable, '-m', 'assembly_assist.cli.main', 'train', '--task',
                     str(ROOT / 'config/tasks/shelf_game.yaml'), '--demos',
                     str(ROOT / 'data/shelf_game/shelf_game_demonstrations.csv'),
                     str(tmp_path / 'bags'), '--out', str(out)], check=True, timeout=120)
@@ -210,7 +210,7 @@ def test_replayed_bag_gets_the_offline_predictions(source, start_node, probe, mo
     assert read_session_bags(bag, task)[0].tokens == held_out.tokens
     node = start_node('--ros-args', '-p', f'model:={model_path}')
     started(probe)
-    result = subprocess.run([sys.executable, '-m', 'assembly_assist.cli', 'replay', str(bag),
+    result = subprocess.run([sys.executable, '-m', 'assembly_assist.cli.main', 'replay', str(bag),
                              '--rate', str(rate)], env=node_env(DOMAIN_ID), timeout=60,
                             capture_output=True, text=True, start_new_session=True)
     assert result.returncode == 0, result.stderr

@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from assembly_assist import kinematics
-from assembly_assist.kinematics import IKError, IKSettings, KinematicsError
-from assembly_assist.resources import bundled_path
+from assembly_assist.io.resources import bundled_path
+from assembly_assist.planner import kinematics
+from assembly_assist.planner.kinematics import IKError, IKSettings, KinematicsError
 
 URDF = bundled_path('models/j2n6s300.urdf')
 HOME = np.array([4.8047, 2.9248, 1.0020, 4.2032, 1.4458, 1.3233])

@@ -5,10 +5,14 @@ from pathlib import Path
 
 import pytest
 
-from assembly_assist.demos import Demonstration, load_demonstrations
-from assembly_assist.inference import METHODS, OnlineSession, Predictor, SessionError
-from assembly_assist.model import ModelError, load_model, train
-from assembly_assist.task import Task, load_task
+from assembly_assist.io.demonstrations import load_demonstrations
+from assembly_assist.io.model_file import ModelError, load_model, save_model
+from assembly_assist.io.task_file import load_task
+from assembly_assist.method.demonstration import Demonstration
+from assembly_assist.method.model import train
+from assembly_assist.method.predictors import METHODS, Predictor
+from assembly_assist.method.session import OnlineSession, SessionError
+from assembly_assist.method.task import Task
 
 ROOT = Path(__file__).resolve().parent.parent
 TOY = Task('toy', ('a', 'b', 'c'), ('p1', 'p2', 'p3', 'p4', 'p5', 'p6'),
@@ -134,7 +138,7 @@ def test_model_file_round_trip_gives_the_same_predictions(tmp_path):
     task = load_task(ROOT / 'config/tasks/shelf_game.yaml')
     demos = load_demonstrations([ROOT / 'data/shelf_game/shelf_game_demonstrations.csv'], task)
     model = train(task, demos)
-    model.save(tmp_path / 'm.json')
+    save_model(model, tmp_path / 'm.json')
     loaded = load_model(tmp_path / 'm.json', task=task)
     assert json.loads((tmp_path / 'm.json').read_text())['format_version'] == 1
     assert loaded.high.person_cluster.tolist() == model.high.person_cluster.tolist()
@@ -148,7 +152,7 @@ def test_model_file_round_trip_gives_the_same_predictions(tmp_path):
 
 
 def test_model_file_errors(tmp_path):
-    toy_model().save(tmp_path / 'toy.json')
+    save_model(toy_model(), tmp_path / 'toy.json')
     with pytest.raises(ModelError, match='cannot read'):
         load_model(tmp_path / 'missing.json')
     (tmp_path / 'bad.json').write_text('{"format": ')
@@ -178,7 +182,7 @@ def test_events_from_needs_trains_and_predicts(tmp_path):
     task = load_task(ROOT / 'config/tasks/shelf_game.yaml')
     demos = load_demonstrations([ROOT / 'data/shelf_game/shelf_game_demonstrations.csv'], task)
     model = train(task, demos, events_from='needs')
-    model.save(tmp_path / 'needs.json')
+    save_model(model, tmp_path / 'needs.json')
     loaded = load_model(tmp_path / 'needs.json', task=task)
     assert loaded.options['events_from'] == 'needs'
     session = OnlineSession(loaded, assume_prediction_accepted=False)

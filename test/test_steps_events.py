@@ -4,9 +4,11 @@ from pathlib import Path
 
 import pytest
 
-from assembly_assist.demos import load_demonstrations
-from assembly_assist.steps import event_keys, event_labels, events, split_steps, step_text
-from assembly_assist.task import load_task, TaskError
+from assembly_assist.interfaces import format_step as step_text
+from assembly_assist.io.demonstrations import load_demonstrations
+from assembly_assist.io.task_file import load_task
+from assembly_assist.method.steps import event_keys, event_labels, events, split_steps
+from assembly_assist.method.task import TaskError
 
 ROOT = Path(__file__).resolve().parent.parent
 SHELF_TASK = load_task(ROOT / 'config/tasks/shelf_game.yaml')
@@ -89,7 +91,7 @@ def test_shelf_game_event_sequences_match_the_published_facts():
 def test_events_from_needs_follow_the_declared_parts_of_each_connection():
     """Cut by what each connection needs, the 161 rounds have the data note's 11 distinct event
     sequences (counting each event's length): 133 columns-then-shelves."""
-    from assembly_assist.model import person_of
+    from assembly_assist.method.model import person_of
     demos = load_demonstrations([SHELF_DATA], SHELF_TASK, rounds='all')
     people = [person_of(d.tokens, SHELF_TASK, 'part', 'needs') for d in demos]
     with_lengths = Counter(tuple((e.label, e.stop - e.start) for e in p.events) for p in people)
@@ -102,8 +104,8 @@ def test_events_from_needs_follow_the_declared_parts_of_each_connection():
 
 
 def test_events_from_needs_requires_the_task_to_declare_them():
-    from assembly_assist.steps import event_basis
-    from assembly_assist.task import Task
+    from assembly_assist.method.steps import event_basis
+    from assembly_assist.method.task import Task
     bare = Task('t', ('a',), ('p',), {'fa': 'a'})
     with pytest.raises(ValueError, match='declares no "needs"'):
         event_basis([('a',)], ['p'], bare, 'needs')

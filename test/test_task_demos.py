@@ -3,8 +3,10 @@ from pathlib import Path
 
 import pytest
 
-from assembly_assist.demos import DemoError, load_demonstrations, read_csv, write_csv
-from assembly_assist.task import TaskError, load_task
+from assembly_assist.io.demonstrations import load_demonstrations, read_csv, write_csv
+from assembly_assist.io.task_file import load_task
+from assembly_assist.method.demonstration import DemoError
+from assembly_assist.method.task import TaskError
 
 ROOT = Path(__file__).resolve().parent.parent
 TASK = load_task(ROOT / 'config/tasks/shelf_game.yaml')

@@ -6,8 +6,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from assembly_assist.trajectory import Goal, Limits, TrajectoryError, chain_goals, check_limits, rest_to_rest, \
-    sample_segment
+from assembly_assist.planner.trajectory import (
+    Goal,
+    Limits,
+    TrajectoryError,
+    chain_goals,
+    check_limits,
+    rest_to_rest,
+    sample_segment,
+)
 
 PERIOD = 0.01
 NAMES = tuple(f'j{i}' for i in range(1, 7))

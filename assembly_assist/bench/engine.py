@@ -1,0 +1,77 @@
+"""``assembly_assist bench engine``: training time, memory peak and online update latency.
+
+For each size, generated bookcase demonstrations (seed 1) are trained on, then held-out generated
+people (seed 2) are fed one action at a time to an OnlineSession; the latency of one update is the
+time of ``add_primary`` (primary action in, prediction out), secondaries included.
+"""
+import statistics
+import time
+import tracemalloc
+
+import numpy as np
+from tqdm import tqdm
+
+from assembly_assist.io.resources import BOOKCASE_TASK, bundled_path
+from assembly_assist.io.task_file import load_task
+from assembly_assist.method.bookcase import generate_users
+from assembly_assist.method.model import train
+from assembly_assist.method.predictors import Predictor
+from assembly_assist.method.session import OnlineSession
+from assembly_assist.method.steps import event_labels, split_steps
+
+HELD_OUT = 60
+
+
+def _latencies(model, people):
+    session = OnlineSession(model, seed=0)
+    latencies = []
+    for demo in people:
+        session.reset()
+        for token in demo.tokens:
+            if model.task.is_primary(token):
+                start = time.perf_counter()
+                session.add_primary(token)
+                latencies.append(time.perf_counter() - start)
+            else:
+                session.add_secondary(token)
+    return np.array(latencies)
+
+
+def bench_size(task, size, held_out):
+    """Train on ``size`` generated people and time online updates on ``held_out``.
+
+    Training time and memory peak cover both stages and the inference index; the peak is
+    measured with tracemalloc (numpy included) in a second, untimed run, as tracing slows Python.
+    """
+    demos = generate_users(size, seed=1)
+    distinct = len({event_labels(split_steps(d.tokens, task).part_steps) for d in demos})
+    start = time.perf_counter()
+    model = train(task, demos)
+    Predictor(model)
+    seconds = time.perf_counter() - start
+    tracemalloc.start()
+    Predictor(train(task, demos))
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    _latencies(model, held_out[:5])
+    latencies = _latencies(model, held_out)
+    return {'size': size, 'distinct_event_sequences': distinct, 'train_s': seconds,
+            'peak_mib': peak / 2**20, 'updates': len(latencies),
+            'median_ms': statistics.median(latencies) * 1e3,
+            'p99_ms': float(np.percentile(latencies, 99)) * 1e3}
+
+
+def run(args):
+    """Print the engine benchmark table for ``args.sizes``."""
+    task = load_task(bundled_path(BOOKCASE_TASK))
+    held_out = generate_users(HELD_OUT, seed=2)
+    rows = [bench_size(task, size, held_out)
+            for size in tqdm(args.sizes, desc='bench engine', unit='size')]
+    print(f'bookcase task, 32 primary actions; {HELD_OUT} held-out generated people')
+    print(f"{'demos':>7} {'distinct ev.seq':>15} {'train s':>8} {'peak MiB':>9} "
+          f"{'updates':>8} {'median ms':>10} {'p99 ms':>8}")
+    for row in rows:
+        print(f"{row['size']:>7} {row['distinct_event_sequences']:>15} {row['train_s']:>8.2f} "
+              f"{row['peak_mib']:>9.1f} {row['updates']:>8} {row['median_ms']:>10.3f} "
+              f"{row['p99_ms']:>8.3f}")
+    return 0

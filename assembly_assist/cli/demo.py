@@ -1,0 +1,146 @@
+"""``assembly_assist demo``: the main job on bundled data, end to end over ROS 2.
+
+1. Train on the bundled shelf-game demonstrations, leaving out the user of the bundled session.
+2. Start ``assist_bringup --sim-arm`` with that model (recording into the work folder).
+3. Replay the bundled session bag (that user's real actions) into the live topics.
+4. Print each prediction next to what the person actually did, then the accuracy.
+
+The bundled session, data/sessions/shelf_game_13433/, is user 13433's demonstration as infer_node
+records it (data/sessions/README.md).
+"""
+import sys
+import threading
+import time
+from pathlib import Path
+
+from assembly_assist.interfaces import ACTION_QOS, LATCHED_QOS, TOPICS, format_step
+from assembly_assist.io.bags import CUSTOM, bag_custom_data
+from assembly_assist.io.demonstrations import load_demonstrations
+from assembly_assist.io.resources import (
+    SHELF_GAME_DEMOS,
+    SHELF_GAME_SESSION,
+    SHELF_GAME_TASK,
+    bundled_path,
+)
+from assembly_assist.io.session_bags import read_session_bags
+from assembly_assist.io.task_file import load_task
+from assembly_assist.method.steps import split_steps
+from assembly_assist.ros.node_util import subscriber_qos
+from assembly_assist.ros.processes import (
+    keep_ros_local,
+    local_ros_env,
+    module_command,
+    start_process,
+    stop_process,
+)
+
+
+def held_out_model(task, user, path):
+    """Train on the bundled demonstrations of everyone but ``user``; save to ``path``."""
+    from assembly_assist.io.model_file import save_model
+    from assembly_assist.method.model import train
+    demos = [d for d in load_demonstrations([bundled_path(SHELF_GAME_DEMOS)], task) if d.user != user]
+    model = train(task, demos)
+    save_model(model, path)
+    return model, len(demos)
+
+
+def run(args):
+    """Entry point of ``assembly_assist demo``; 0 when everything ran and stopped cleanly."""
+    keep_ros_local()
+    work = Path(args.work_dir)
+    work.mkdir(parents=True, exist_ok=True)
+    missing = [p for p in (SHELF_GAME_TASK, SHELF_GAME_DEMOS, SHELF_GAME_SESSION) if not bundled_path(p).exists()]
+    if missing:
+        print(f'demo: bundled data not found: {", ".join(missing)}', file=sys.stderr)
+        return 1
+    task = load_task(bundled_path(SHELF_GAME_TASK))
+    bag = bundled_path(SHELF_GAME_SESSION)
+    user = bag_custom_data(bag)[CUSTOM + 'user']
+    person = read_session_bags(bag, task)[0]
+    actual = [format_step(s) for s in split_steps(person.tokens, task).part_steps]
+    primaries = [t for t in person.tokens if task.is_primary(t)]
+    _, trained = held_out_model(task, user, work / 'model.json')
+    print(f'demo: trained on {trained} shelf-game users (user {user} left out) -> '
+          f'{work / "model.json"}')
+    bringup = start_process(module_command('assembly_assist.ros.bringup', [
+        '--sim-arm', '--model', str(work / 'model.json'),
+        '-p', f'record_dir:={work / "recordings"}']), env=local_ros_env())
+    try:
+        predictions = _replay(bag, args.rate, actual, primaries, bringup)
+    finally:
+        code = stop_process(bringup)
+    hits = sum(p == a for p, a in zip(predictions, actual))
+    print(f'demo: {hits}/{len(actual)} steps predicted correctly '
+          f'(accuracy {hits / len(actual):.2f}); bringup exited with code {code}; '
+          f'session recorded in {work / "recordings"}')
+    return 0 if code == 0 and len(predictions) >= len(actual) else 1
+
+
+def _replay(bag, rate, actual, primaries, bringup):
+    """Replay ``bag`` into the live nodes, printing each prediction; the predictions."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from assembly_assist.ros.replay import load_bags, play
+    predictions, fetches = [], []
+
+    def on_prediction(msg):
+        t = len(predictions)
+        predictions.append(msg.data)
+        if t < len(actual):
+            after = primaries[t - 1] if t else 'start'
+            mark = 'yes' if msg.data == actual[t] else 'no'
+            print(f'  t={t:<2} after {after:<5} predicted {msg.data or "(abstain)":<26} '
+                  f'person did {actual[t]:<26} {mark}', flush=True)
+        elif t == len(actual):
+            print(f'  task complete; first prediction for the next person: {msg.data}')
+
+    rclpy.init()
+    node = rclpy.create_node('assembly_assist_demo')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    node.create_subscription(String, TOPICS['prediction_topic'], on_prediction,
+                             subscriber_qos(LATCHED_QOS))
+    def on_fetch(msg):
+        fetches.append(msg)
+        values = {kv.key: kv.value for kv in msg.values}
+        detail = values.get('reason') or (f"{float(values['duration']):.1f} s"
+                                          if values.get('duration') else '')
+        print(f"       arm: {msg.message} {values.get('part', '')} {detail}".rstrip(), flush=True)
+
+    node.create_subscription(DiagnosticStatus, FETCH_STATUS, on_fetch,
+                             subscriber_qos(ACTION_QOS))
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    try:
+        ready = (lambda: predictions and node.count_subscribers(FETCH_REQUEST) > 0
+                 and node.count_subscribers(TRAJECTORY) > 0)
+        _wait(lambda: ready() or bringup.poll() is not None, 90)
+        if not ready():
+            print('demo: the nodes did not come up', file=sys.stderr)
+            return predictions
+        print(f'demo: replaying {bag} at rate {rate:g}')
+        play(node, load_bags(bag), rate)
+        _wait(lambda: len(predictions) > len(actual), 10)
+        print(f'demo: the fetch planner sent {len(fetches)} status messages (a fetch takes '
+              'about 25 s at the default limits; the rest stay queued)')
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        spinner.join(5)
+    return predictions
+
+
+FETCH_REQUEST = '/assembly/fetch_request'
+FETCH_STATUS = '/assembly/fetch_status'
+TRAJECTORY = '/joint_trajectory_controller/joint_trajectory'
+
+
+def _wait(condition, timeout):
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        time.sleep(0.05)

@@ -1,0 +1,137 @@
+"""The ``assembly_assist`` command line (formats in INTERFACES.md).
+
+Each subcommand parses its arguments here and hands them to the module that does the work, so
+that importing the CLI stays cheap (torch and rclpy are only imported by the commands that need
+them).
+"""
+import argparse
+import importlib
+import sys
+
+METHOD_NAMES = 'two-stage,event,one-stage,most-frequent,markov'
+
+
+def _csv_list(text):
+    return [item.strip() for item in text.split(',') if item.strip()]
+
+
+def build_parser():
+    """Return the argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog='assembly_assist',
+        description='Two-stage clustering of human preferences for proactive part fetching.')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    def demos_arguments(p):
+        p.add_argument('--task', required=True, help='task definition YAML')
+        p.add_argument('--demos', required=True, nargs='+',
+                       help='demonstration CSV files or rosbag2 session bags')
+        p.add_argument('--format', default='auto', choices=['auto', 'csv', 'shelf-game', 'bag'],
+                       help='demonstration format (auto: bag for directories, else csv, '
+                            'shelf-game when the header has gameId)')
+        p.add_argument('--rounds', default='fastest-5-7',
+                       help="shelf-game rounds that count: 'fastest-5-7' (default), 'all', "
+                            "or a comma list of round numbers")
+        p.add_argument('--abstraction', default='part', choices=['part', 'action'],
+                       help='compare step sets by part type (default) or by raw action')
+        p.add_argument('--events-from', default='steps', choices=['steps', 'needs'],
+                       help="cut events by the parts fetched before each primary action (steps) "
+                            "or by the parts each primary action needs (the task's needs key)")
+        p.add_argument('--linkage', default='average',
+                       choices=['single', 'complete', 'average', 'weighted'],
+                       help='hierarchical clustering linkage (scipy)')
+        p.add_argument('--zero-dispersion', default='one', choices=['one', 'inf'],
+                       help='Calinski-Harabasz score of a partition with no within-cluster '
+                            'dispersion (one: scikit-learn convention)')
+        p.add_argument('--low-level-context', default='assumed', choices=['assumed', 'literal'],
+                       help="where the coming event starts: from the most likely event "
+                            "sequence's members (assumed) or the person's own events (literal)")
+
+    p = sub.add_parser('train', help='learn the two-stage model from demonstrations')
+    demos_arguments(p)
+    p.add_argument('--out', required=True, help='model JSON to write')
+    p.add_argument('--plots', help='folder for dendrogram and event-sequence plots')
+
+    p = sub.add_parser('evaluate', help='leave-one-user-out cross-validation')
+    demos_arguments(p)
+    p.add_argument('--methods', type=_csv_list, default=_csv_list(METHOD_NAMES),
+                   help=f'comma list of methods (default {METHOD_NAMES})')
+    p.add_argument('--trials', type=int, default=100, help='trials of random tie-breaks')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--out', required=True, help='report JSON to write')
+    p.add_argument('--plot', help='accuracy-per-time-step plot (PNG)')
+    p.add_argument('--no-progress', action='store_true', help='hide the progress bar')
+
+    p = sub.add_parser('predict', help='next secondary step after a history of tokens')
+    p.add_argument('--model', required=True)
+    p.add_argument('--method', default='two-stage')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('tokens', nargs='*', help='primary and secondary tokens in the order performed')
+
+    p = sub.add_parser('plot', help='dendrograms and event sequences of a trained model')
+    p.add_argument('--model', required=True)
+    p.add_argument('--out-dir', required=True)
+
+    p = sub.add_parser('generate', help='synthetic bookcase users (seeded)')
+    p.add_argument('--users', type=int, default=18)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--out', required=True, help='demonstration CSV to write')
+
+    p = sub.add_parser('replay', help='publish a recorded session bag into the live topics')
+    p.add_argument('bag', help='rosbag2 directory (MCAP or sqlite3)')
+    p.add_argument('--rate', type=float, default=1.0, help='playback rate (2 = twice as fast)')
+    p.add_argument('--topics', type=_csv_list, default=None,
+                   help='only these topics (default: the action topics)')
+
+    p = sub.add_parser('plan', help='plan a fetch of one part for the Kinova Gen2 arm')
+    p.add_argument('part', help='part type to fetch')
+    p.add_argument('--from', dest='from_joints', help='start joints: 6 comma-separated radians')
+    p.add_argument('--out', required=True, help='plan JSON to write')
+    p.add_argument('--plot', help='joint position and velocity plot (PNG)')
+    p.add_argument('--workcell', help='workcell YAML (default: bundled)')
+    p.add_argument('--urdf', help='arm URDF (default: bundled j2n6s300)')
+    p.add_argument('--task', help='task name whose parts are used (default: any)')
+
+    p = sub.add_parser('demo', help='train, bring the nodes up and replay a bundled session')
+    p.add_argument('--rate', type=float, default=4.0, help='replay rate')
+    p.add_argument('--work-dir', default='out/demo', help='where the model and recordings go')
+
+    p = sub.add_parser('bench', help='benchmarks that print numbers')
+    p.add_argument('target', choices=['engine', 'ros', 'planner'])
+    p.add_argument('--sizes', type=lambda s: [int(x) for x in _csv_list(s)],
+                   default=[23, 1000, 10000], help='engine: numbers of demonstrations')
+    p.add_argument('--count', type=int, default=1000, help='ros: primary actions to time')
+    return parser
+
+
+COMMANDS = {
+    'train': 'assembly_assist.cli.method_commands:train',
+    'evaluate': 'assembly_assist.cli.method_commands:evaluate',
+    'predict': 'assembly_assist.cli.method_commands:predict',
+    'plot': 'assembly_assist.cli.method_commands:plot',
+    'generate': 'assembly_assist.cli.method_commands:generate',
+    'replay': 'assembly_assist.ros.replay:run',
+    'plan': 'assembly_assist.cli.plan:run',
+    'demo': 'assembly_assist.cli.demo:run',
+}
+BENCHES = {
+    'engine': 'assembly_assist.bench.engine:run',
+    'ros': 'assembly_assist.bench.ros:run',
+    'planner': 'assembly_assist.bench.planner:run',
+}
+
+
+def _load(target):
+    module, function = target.split(':')
+    return getattr(importlib.import_module(module), function)
+
+
+def main(argv=None):
+    """Entry point of the ``assembly_assist`` console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    target = BENCHES[args.target] if args.command == 'bench' else COMMANDS[args.command]
+    return _load(target)(args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,41 @@
+"""The step-text codec and the QoS table of INTERFACES.md."""
+import pytest
+
+from assembly_assist.interfaces import (
+    ACTION_QOS,
+    FETCH_TOPICS,
+    LATCHED_QOS,
+    NOOP,
+    QOS,
+    TOPICS,
+    format_step,
+    parse_step,
+    qos_of_topic,
+)
+
+
+@pytest.mark.parametrize('parts, text', [(('shelf',), 'shelf'),
+                                         (('long_column', 'short_column'),
+                                          'long_column,short_column'),
+                                         ((), NOOP)])
+def test_format_and_parse_are_inverse(parts, text):
+    assert format_step(parts) == text
+    assert parse_step(text) == parts
+
+
+def test_parse_step_ignores_spaces_and_abstains_on_empty_text():
+    assert parse_step(' long_column, short_column ') == ('long_column', 'short_column')
+    assert parse_step('') is None and parse_step('  ') is None
+
+
+def test_parse_step_rejects_an_empty_part():
+    with pytest.raises(ValueError, match='empty part'):
+        parse_step('shelf,,long_column')
+
+
+def test_every_default_topic_has_its_qos():
+    assert set(TOPICS) | set(FETCH_TOPICS) <= set(QOS)
+    assert qos_of_topic(TOPICS['prediction_topic']) is LATCHED_QOS
+    assert qos_of_topic(TOPICS['primary_action_topic']) is ACTION_QOS
+    assert qos_of_topic('/some/other_topic') is ACTION_QOS
+    assert qos_of_topic(FETCH_TOPICS['joint_states_topic'])['reliability'] == 'best_effort'
