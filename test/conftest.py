@@ -1,30 +1,35 @@
-"""Shared fixtures of the ROS tests: a held-out shelf-game model, node processes, a DDS probe.
+"""Fixtures shared by every layer's tests: the shelf-game task, its demonstrations, a model.
 
-Every ROS process of the tests keeps DDS on loopback; each test module picks its own domain id
-(``DOMAIN_ID`` at its top, 70..89) for its probe and the processes it starts.
+Tests under ros/ run over real DDS and are marked ``ros`` (``pytest -m 'not ros'`` runs the rest);
+where rclpy is not installed they are not collected.
 """
+import importlib.util
 import os
 import sys
 
+import pytest
+
+from assembly_assist.io.demonstrations import load_demonstrations
+from assembly_assist.io.model_file import load_model, save_model
+from assembly_assist.io.task_file import load_task
+from assembly_assist.method.model import train
+
+from helpers import DEMOS, HELD_OUT, TASK
+
+# Every process a test starts keeps DDS on loopback (the ROS tests set their own domain ids).
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', '70')
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)     # the venv, as the Makefile sets it
 
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+ROS_TESTS = os.path.join(os.path.dirname(__file__), 'ros')
+collect_ignore = [] if importlib.util.find_spec('rclpy') else ['ros']
 
-import pytest  # noqa: E402
 
-from assembly_assist.interfaces import ACTION_QOS, LATCHED_QOS, RESET_SERVICE, TOPICS
-from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
-from assembly_assist.io.task_file import load_task  # noqa: E402
-from assembly_assist.ros.node_util import qos_profile, subscriber_qos
-from assembly_assist.ros.processes import local_ros_env, start_process, stop_process
-
-ROOT = Path(__file__).resolve().parent.parent
-TASK = ROOT / 'config/tasks/shelf_game.yaml'
-DEMOS = ROOT / 'data/shelf_game/shelf_game_demonstrations.csv'
-HELD_OUT = '13433'
+def pytest_collection_modifyitems(items):
+    """Mark every test under ros/ with ``ros``."""
+    for item in items:
+        if str(item.path).startswith(ROS_TESTS + os.sep):
+            item.add_marker(pytest.mark.ros)
 
 
 @pytest.fixture(scope='session')
@@ -46,8 +51,6 @@ def held_out(demos):
 @pytest.fixture(scope='session')
 def model_path(task, demos, tmp_path_factory):
     """A model trained on every shelf-game user but the held-out one."""
-    from assembly_assist.io.model_file import save_model
-    from assembly_assist.method.model import train
     path = tmp_path_factory.mktemp('model') / 'shelf_game.json'
     save_model(train(task, [d for d in demos if d.user != HELD_OUT]), path)
     return path
@@ -55,171 +58,4 @@ def model_path(task, demos, tmp_path_factory):
 
 @pytest.fixture(scope='session')
 def model(model_path):
-    from assembly_assist.io.model_file import load_model
     return load_model(model_path)
-
-
-def node_env(domain_id):
-    """The environment of a node process: loopback DDS, ``domain_id``, this venv first."""
-    env = local_ros_env(domain_id=domain_id)
-    env['PATH'] = os.path.dirname(sys.executable) + os.pathsep + env.get('PATH', '')
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
-
-
-def launcher(name):
-    """Where ``ros2 run assembly_assist <name>`` finds the executable."""
-    from ament_index_python.packages import get_package_prefix
-    return Path(get_package_prefix('assembly_assist')) / 'lib' / 'assembly_assist' / name
-
-
-class NodeProcess:
-    """A node started as ``ros2 run`` starts it, with its output in a log file."""
-
-    def __init__(self, name, args, domain_id, log_path):
-        self.log_path = Path(log_path)
-        self.log = self.log_path.open('w')
-        self.proc = start_process([str(launcher(name)), *args], env=node_env(domain_id),
-                                  stdout=self.log, stderr=self.log)
-
-    def output(self):
-        if not self.log.closed:
-            self.log.flush()
-        return self.log_path.read_text()
-
-    def rss_kb(self):
-        """Resident memory of the node process (kB, from /proc)."""
-        for line in Path(f'/proc/{self.proc.pid}/status').read_text().splitlines():
-            if line.startswith('VmRSS:'):
-                return int(line.split()[1])
-        raise AssertionError('no VmRSS')
-
-    def stop(self, timeout=10.0):
-        try:
-            return stop_process(self.proc, timeout)
-        finally:
-            self.log.close()
-
-
-@pytest.fixture
-def start_node(tmp_path, request):
-    """Start infer_node processes (``start_node(*ros_args)``); all are stopped afterwards."""
-    domain_id = request.module.DOMAIN_ID
-    started = []
-
-    def start(*args, name='infer_node'):
-        node = NodeProcess(name, args, domain_id, tmp_path / f'{name}_{len(started)}.log')
-        started.append(node)
-        return node
-
-    yield start
-    for node in started:
-        node.stop()
-
-
-class Probe:
-    """A DDS participant of the test: publishes actions, collects predictions and statuses."""
-
-    def __init__(self, domain_id):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticStatus
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from std_msgs.msg import String
-        self.rclpy, self.String = rclpy, String
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('test_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.predictions, self.statuses = [], []
-        self.node.create_subscription(String, TOPICS['prediction_topic'],
-                                      lambda m: self.predictions.append(m.data),
-                                      subscriber_qos(LATCHED_QOS))
-        self.node.create_subscription(DiagnosticStatus, TOPICS['status_topic'],
-                                      lambda m: self.statuses.append(
-                                          {v.key: v.value for v in m.values}),
-                                      subscriber_qos(ACTION_QOS))
-        self.publishers = {}
-
-    def spin_until(self, condition, timeout=10.0):
-        """Spin until ``condition()``; False on timeout."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.05)
-        return True
-
-    def publisher(self, key):
-        if key not in self.publishers:
-            self.publishers[key] = self.node.create_publisher(
-                self.String, TOPICS[key], qos_profile(ACTION_QOS))
-        return self.publishers[key]
-
-    def wait_matched(self, key, timeout=15.0):
-        publisher = self.publisher(key)
-        assert self.spin_until(lambda: publisher.get_subscription_count() > 0, timeout), \
-            f'no subscriber on {TOPICS[key]}'
-
-    def publish(self, key, text):
-        """Publish on a persistent publisher of the topic ``key``."""
-        self.publisher(key).publish(self.String(data=text))
-
-    def send(self, key, text, once=False, timeout=10.0):
-        """Publish one action and wait for the node's status about it (and the prediction
-        after a primary action); ``once``: a fresh publisher, like ``ros2 topic pub --once``."""
-        predictions, statuses = len(self.predictions), len(self.statuses)
-        publisher = self.node.create_publisher(self.String, TOPICS[key],
-                                               qos_profile(ACTION_QOS)) if once else None
-        try:
-            if once:
-                assert self.spin_until(lambda: publisher.get_subscription_count() > 0, timeout)
-                publisher.publish(self.String(data=text))
-            else:
-                self.publish(key, text)
-            assert self.spin_until(lambda: len(self.statuses) > statuses and (
-                key != 'primary_action_topic' or len(self.predictions) > predictions),
-                timeout), f'no answer to {text!r}'
-        finally:
-            if publisher is not None:
-                self.node.destroy_publisher(publisher)
-
-    def reset(self, timeout=10.0):
-        from std_srvs.srv import Trigger
-        client = self.node.create_client(Trigger, RESET_SERVICE)
-        try:
-            assert client.wait_for_service(timeout_sec=timeout)
-            future = client.call_async(Trigger.Request())
-            assert self.spin_until(future.done, timeout)
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown(context=self.context)
-
-
-@pytest.fixture
-def probe(request):
-    probe = Probe(request.module.DOMAIN_ID)
-    yield probe
-    probe.close()
-
-
-def offline_texts(model, tokens, seed=0, resets_at_completion=True):
-    """The prediction texts an OnlineSession gives: first, then after each primary action."""
-    from assembly_assist.method.session import OnlineSession
-    session = OnlineSession(model, seed=seed)
-    texts = [session.prediction.text()]
-    for token in tokens:
-        if model.task.is_primary(token):
-            session.add_primary(token)
-            if session.complete and resets_at_completion:
-                session.reset()
-            texts.append(session.prediction.text())
-        else:
-            session.add_secondary(token)
-    return texts

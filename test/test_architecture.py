@@ -1,4 +1,5 @@
-"""The layers of docs/architecture.md: what each subpackage may import, no cycles, no rclpy below."""
+"""The layers of docs/architecture.md: what each subpackage imports, no cycles, no rclpy."""
+
 from __future__ import annotations
 
 import ast
@@ -49,8 +50,11 @@ def imported(path):
             elif node.module == 'assembly_assist':
                 names.update(alias.name for alias in node.names)
         elif isinstance(node, ast.Import):
-            names.update(a.name.removeprefix('assembly_assist.') for a in node.names
-                         if a.name.startswith('assembly_assist.'))
+            names.update(
+                a.name.removeprefix('assembly_assist.')
+                for a in node.names
+                if a.name.startswith('assembly_assist.')
+            )
     known = modules()
     return {name for name in names if name in known}
 
@@ -60,8 +64,10 @@ def layer(module):
 
 
 def allows(importer, target):
-    return any(target == allowed or target.startswith(allowed + '.')
-               for allowed in ALLOWED[layer(importer)])
+    return any(
+        target == allowed or target.startswith(allowed + '.')
+        for allowed in ALLOWED[layer(importer)]
+    )
 
 
 def test_every_module_belongs_to_a_layer():
@@ -82,7 +88,7 @@ def test_no_import_cycle_between_modules():
         state[module] = 'open'
         for target in graph[module]:
             if state.get(target) == 'open':
-                cycle = path[path.index(target):] + [target]
+                cycle = path[path.index(target) :] + [target]
                 raise AssertionError(f'import cycle: {" -> ".join(cycle)}')
             if target not in state:
                 visit(target, path + [target])
@@ -95,12 +101,15 @@ def test_no_import_cycle_between_modules():
 
 def test_the_pure_layers_load_no_rclpy():
     pure = sorted(f'assembly_assist.{m}' for m in modules() if layer(m) in PURE)
-    code = ('import importlib, sys\n'
-            f'for name in {pure!r}:\n'
-            '    importlib.import_module(name)\n'
-            'print(sorted(m for m in sys.modules if m.split(".")[0] in '
-            '("rclpy", "rcl_interfaces", "std_msgs")))')
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                            timeout=120)
+    code = (
+        'import importlib, sys\n'
+        f'for name in {pure!r}:\n'
+        '    importlib.import_module(name)\n'
+        'print(sorted(m for m in sys.modules if m.split(".")[0] in '
+        '("rclpy", "rcl_interfaces", "std_msgs")))'
+    )
+    result = subprocess.run(
+        [sys.executable, '-c', code], capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == '[]'

@@ -4,6 +4,8 @@ For each size, generated bookcase demonstrations (seed 1) are trained on, then h
 people (seed 2) are fed one action at a time to an OnlineSession; the latency of one update is the
 time of ``add_primary`` (primary action in, prediction out), secondaries included.
 """
+from __future__ import annotations
+
 import statistics
 import time
 import tracemalloc

@@ -8,6 +8,9 @@
 The bundled session, data/sessions/shelf_game_13433/, is user 13433's demonstration as infer_node
 records it (data/sessions/README.md).
 """
+
+from __future__ import annotations
+
 import sys
 import threading
 import time
@@ -39,7 +42,10 @@ def held_out_model(task, user, path):
     """Train on the bundled demonstrations of everyone but ``user``; save to ``path``."""
     from assembly_assist.io.model_file import save_model
     from assembly_assist.method.model import train
-    demos = [d for d in load_demonstrations([bundled_path(SHELF_GAME_DEMOS)], task) if d.user != user]
+
+    demos = [
+        d for d in load_demonstrations([bundled_path(SHELF_GAME_DEMOS)], task) if d.user != user
+    ]
     model = train(task, demos)
     save_model(model, path)
     return model, len(demos)
@@ -50,7 +56,11 @@ def run(args):
     keep_ros_local()
     work = Path(args.work_dir)
     work.mkdir(parents=True, exist_ok=True)
-    missing = [p for p in (SHELF_GAME_TASK, SHELF_GAME_DEMOS, SHELF_GAME_SESSION) if not bundled_path(p).exists()]
+    missing = [
+        p
+        for p in (SHELF_GAME_TASK, SHELF_GAME_DEMOS, SHELF_GAME_SESSION)
+        if not bundled_path(p).exists()
+    ]
     if missing:
         print(f'demo: bundled data not found: {", ".join(missing)}', file=sys.stderr)
         return 1
@@ -61,19 +71,33 @@ def run(args):
     actual = [format_step(s) for s in split_steps(person.tokens, task).part_steps]
     primaries = [t for t in person.tokens if task.is_primary(t)]
     _, trained = held_out_model(task, user, work / 'model.json')
-    print(f'demo: trained on {trained} shelf-game users (user {user} left out) -> '
-          f'{work / "model.json"}')
-    bringup = start_process(module_command('assembly_assist.ros.bringup', [
-        '--sim-arm', '--model', str(work / 'model.json'),
-        '-p', f'record_dir:={work / "recordings"}']), env=local_ros_env())
+    print(
+        f'demo: trained on {trained} shelf-game users (user {user} left out) -> '
+        f'{work / "model.json"}'
+    )
+    bringup = start_process(
+        module_command(
+            'assembly_assist.ros.bringup',
+            [
+                '--sim-arm',
+                '--model',
+                str(work / 'model.json'),
+                '-p',
+                f'record_dir:={work / "recordings"}',
+            ],
+        ),
+        env=local_ros_env(),
+    )
     try:
         predictions = _replay(bag, args.rate, actual, primaries, bringup)
     finally:
         code = stop_process(bringup)
     hits = sum(p == a for p, a in zip(predictions, actual))
-    print(f'demo: {hits}/{len(actual)} steps predicted correctly '
-          f'(accuracy {hits / len(actual):.2f}); bringup exited with code {code}; '
-          f'session recorded in {work / "recordings"}')
+    print(
+        f'demo: {hits}/{len(actual)} steps predicted correctly '
+        f'(accuracy {hits / len(actual):.2f}); bringup exited with code {code}; '
+        f'session recorded in {work / "recordings"}'
+    )
     return 0 if code == 0 and len(predictions) >= len(actual) else 1
 
 
@@ -85,6 +109,7 @@ def _replay(bag, rate, actual, primaries, bringup):
     from std_msgs.msg import String
 
     from assembly_assist.ros.replay import load_bags, play
+
     predictions, fetches = [], []
 
     def on_prediction(msg):
@@ -93,8 +118,11 @@ def _replay(bag, rate, actual, primaries, bringup):
         if t < len(actual):
             after = primaries[t - 1] if t else 'start'
             mark = 'yes' if msg.data == actual[t] else 'no'
-            print(f'  t={t:<2} after {after:<5} predicted {msg.data or "(abstain)":<26} '
-                  f'person did {actual[t]:<26} {mark}', flush=True)
+            print(
+                f'  t={t:<2} after {after:<5} predicted {msg.data or "(abstain)":<26} '
+                f'person did {actual[t]:<26} {mark}',
+                flush=True,
+            )
         elif t == len(actual):
             print(f'  task complete; first prediction for the next person: {msg.data}')
 
@@ -102,22 +130,26 @@ def _replay(bag, rate, actual, primaries, bringup):
     node = rclpy.create_node('assembly_assist_demo')
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    node.create_subscription(String, TOPICS['prediction_topic'], on_prediction,
-                             subscriber_qos(LATCHED_QOS))
+    node.create_subscription(
+        String, TOPICS['prediction_topic'], on_prediction, subscriber_qos(LATCHED_QOS)
+    )
+
     def on_fetch(msg):
         fetches.append(msg)
         values = {kv.key: kv.value for kv in msg.values}
-        detail = values.get('reason') or (f"{float(values['duration']):.1f} s"
-                                          if values.get('duration') else '')
-        print(f"       arm: {msg.message} {values.get('part', '')} {detail}".rstrip(), flush=True)
+        detail = values.get('reason') or (
+            f'{float(values["duration"]):.1f} s' if values.get('duration') else ''
+        )
+        print(f'       arm: {msg.message} {values.get("part", "")} {detail}'.rstrip(), flush=True)
 
-    node.create_subscription(DiagnosticStatus, FETCH_STATUS, on_fetch,
-                             subscriber_qos(ACTION_QOS))
+    node.create_subscription(DiagnosticStatus, FETCH_STATUS, on_fetch, subscriber_qos(ACTION_QOS))
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     try:
-        ready = (lambda: predictions and node.count_subscribers(FETCH_REQUEST) > 0
-                 and node.count_subscribers(TRAJECTORY) > 0)
+        def ready():
+            return (predictions and node.count_subscribers(FETCH_REQUEST) > 0
+                    and node.count_subscribers(TRAJECTORY) > 0)
+
         _wait(lambda: ready() or bringup.poll() is not None, 90)
         if not ready():
             print('demo: the nodes did not come up', file=sys.stderr)
@@ -125,8 +157,10 @@ def _replay(bag, rate, actual, primaries, bringup):
         print(f'demo: replaying {bag} at rate {rate:g}')
         play(node, load_bags(bag), rate)
         _wait(lambda: len(predictions) > len(actual), 10)
-        print(f'demo: the fetch planner sent {len(fetches)} status messages (a fetch takes '
-              'about 25 s at the default limits; the rest stay queued)')
+        print(
+            f'demo: the fetch planner sent {len(fetches)} status messages (a fetch takes '
+            'about 25 s at the default limits; the rest stay queued)'
+        )
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -4,6 +4,8 @@ Each subcommand parses its arguments here and hands them to the module that does
 that importing the CLI stays cheap (torch and rclpy are only imported by the commands that need
 them).
 """
+from __future__ import annotations
+
 import argparse
 import importlib
 import sys

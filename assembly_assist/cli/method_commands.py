@@ -1,4 +1,6 @@
 """The method's subcommands: train, evaluate, predict, plot, generate (argument parsing in cli)."""
+from __future__ import annotations
+
 import json
 import sys
 

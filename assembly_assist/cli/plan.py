@@ -1,4 +1,5 @@
 """`assembly_assist plan PART`: plan one fetch offline, write it as JSON and optionally plot it."""
+
 from __future__ import annotations
 
 import json
@@ -29,10 +30,16 @@ def run(args) -> int:
         print(f'assembly_assist plan: error: {exc}', file=sys.stderr)
         return 1
     except OSError as exc:
-        print(f'assembly_assist plan: error: cannot write {exc.filename or args.out}: {exc.strerror}', file=sys.stderr)
+        print(
+            f'assembly_assist plan: error: cannot write {exc.filename or args.out}: '
+            f'{exc.strerror}',
+            file=sys.stderr,
+        )
         return 1
-    print(f'{trajectory.part} from slot {trajectory.slot}: {trajectory.duration:.2f} s, '
-          f'{len(trajectory.times)} points -> {args.out}')
+    print(
+        f'{trajectory.part} from slot {trajectory.slot}: {trajectory.duration:.2f} s, '
+        f'{len(trajectory.times)} points -> {args.out}'
+    )
     return 0
 
 
@@ -50,7 +57,7 @@ def parse_joints(text: str | None) -> list | None:
 
 
 def plan_document(trajectory: FetchTrajectory) -> dict:
-    """JSON-ready description of a fetch: joints, every point, the waypoints and their tool poses."""
+    """JSON-ready fetch: joints, every point, the waypoints and their tool poses."""
     return {
         'format': FORMAT,
         'task': trajectory.task,
@@ -59,24 +66,46 @@ def plan_document(trajectory: FetchTrajectory) -> dict:
         'joint_names': list(trajectory.joint_names),
         'sample_period': trajectory.sample_period,
         'duration': trajectory.duration,
-        'points': [{'time': float(t), 'positions': p.tolist(), 'velocities': v.tolist(),
-                    'accelerations': a.tolist()}
-                   for t, p, v, a in zip(trajectory.times, trajectory.positions, trajectory.velocities,
-                                         trajectory.accelerations)],
-        'waypoints': [{'name': w.name, 'time': w.time, 'index': w.index, 'positions': w.positions.tolist(),
-                       'pose': pose_document(w.pose)} for w in trajectory.waypoints],
+        'points': [
+            {
+                'time': float(t),
+                'positions': p.tolist(),
+                'velocities': v.tolist(),
+                'accelerations': a.tolist(),
+            }
+            for t, p, v, a in zip(
+                trajectory.times,
+                trajectory.positions,
+                trajectory.velocities,
+                trajectory.accelerations,
+            )
+        ],
+        'waypoints': [
+            {
+                'name': w.name,
+                'time': w.time,
+                'index': w.index,
+                'positions': w.positions.tolist(),
+                'pose': pose_document(w.pose),
+            }
+            for w in trajectory.waypoints
+        ],
     }
 
 
 def pose_document(matrix: np.ndarray) -> dict:
     """A tool pose as position (m) and quaternion (x, y, z, w) in the base frame."""
-    return {'frame': 'j2n6s300_link_base', 'position': matrix[:3, 3].tolist(),
-            'quaternion_xyzw': Rotation.from_matrix(matrix[:3, :3]).as_quat().tolist()}
+    return {
+        'frame': 'j2n6s300_link_base',
+        'position': matrix[:3, 3].tolist(),
+        'quaternion_xyzw': Rotation.from_matrix(matrix[:3, :3]).as_quat().tolist(),
+    }
 
 
 def plot(trajectory: FetchTrajectory, path: str) -> None:
     """Joint positions and velocities over time, waypoints marked, saved as an image."""
     import matplotlib
+
     matplotlib.use('Agg')
     from matplotlib import pyplot
 
@@ -88,8 +117,15 @@ def plot(trajectory: FetchTrajectory, path: str) -> None:
         for waypoint in trajectory.waypoints:
             axis.axvline(waypoint.time, color='0.8', linewidth=0.8, zorder=0)
     for waypoint in trajectory.waypoints:
-        top.annotate(waypoint.name, (waypoint.time, 1.0), xycoords=('data', 'axes fraction'),
-                     rotation=90, va='top', ha='right', fontsize=7)
+        top.annotate(
+            waypoint.name,
+            (waypoint.time, 1.0),
+            xycoords=('data', 'axes fraction'),
+            rotation=90,
+            va='top',
+            ha='right',
+            fontsize=7,
+        )
     top.set_ylabel('position (rad)')
     bottom.set_ylabel('velocity (rad/s)')
     bottom.set_xlabel('time (s)')

@@ -1,4 +1,7 @@
-"""Pictures of the method: dendrograms (Sec. III-B), event sequences (Fig. 4), accuracy (Fig. 6)."""
+"""Pictures: dendrograms (Sec. III-B), event sequences (Fig. 4), accuracy (Fig. 6)."""
+
+from __future__ import annotations
+
 import matplotlib
 
 matplotlib.use('Agg')
@@ -23,18 +26,32 @@ def plot_dendrogram(clustering, title, path, leaf_text):
     """Dendrogram of a Clustering with its chosen threshold; leaves named by ``leaf_text``."""
     fig, ax = plt.subplots(figsize=(10, 5))
     leaves = len(clustering.sequences)
-    names = [f'{leaf_text(s)}  (x{n}, c{c})' for s, n, c in
-             zip(clustering.sequences, clustering.counts, clustering.leaf_cluster)]
+    names = [
+        f'{leaf_text(s)}  (x{n}, c{c})'
+        for s, n, c in zip(clustering.sequences, clustering.counts, clustering.leaf_cluster)
+    ]
     if leaves >= 2:
-        dendrogram(clustering.tree, labels=names, orientation='right', ax=ax,
-                   color_threshold=clustering.threshold + 1e-9, leaf_font_size=7)
-        ax.axvline(clustering.threshold, color='k', linestyle='--',
-                   label=f'threshold {clustering.threshold:g} (CH {clustering.score:.3g})')
+        dendrogram(
+            clustering.tree,
+            labels=names,
+            orientation='right',
+            ax=ax,
+            color_threshold=clustering.threshold + 1e-9,
+            leaf_font_size=7,
+        )
+        ax.axvline(
+            clustering.threshold,
+            color='k',
+            linestyle='--',
+            label=f'threshold {clustering.threshold:g} (CH {clustering.score:.3g})',
+        )
         ax.legend(loc='lower right')
     else:
         ax.text(0.5, 0.5, names[0] if names else 'no data', ha='center', transform=ax.transAxes)
-    ax.set_xlabel('modified Levenshtein distance (linkage)'
-                  + ('; steps: initials of part types, . = NOOP' if leaf_text is _steps_text else ''))
+    ax.set_xlabel(
+        'modified Levenshtein distance (linkage)'
+        + ('; steps: initials of part types, . = NOOP' if leaf_text is _steps_text else '')
+    )
     ax.set_title(title)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -51,16 +68,30 @@ def plot_event_sequences(model, path):
     fig, ax = plt.subplots(figsize=(10, 0.3 * len(people) + 1.5))
     for row, index in enumerate(order):
         for event in people[index].events:
-            ax.barh(row, event.stop - event.start, left=event.start, height=0.8,
-                    color=colours(labels.index(event.label) % 10), edgecolor='white')
+            ax.barh(
+                row,
+                event.stop - event.start,
+                left=event.start,
+                height=0.8,
+                color=colours(labels.index(event.label) % 10),
+                edgecolor='white',
+            )
     ax.set_yticks(range(len(order)))
     ax.set_yticklabels([f'{model.demos[i].user} (c{clusters[i]})' for i in order], fontsize=7)
     ax.invert_yaxis()
     handles = [plt.Rectangle((0, 0), 1, 1, color=colours(k % 10)) for k in range(len(labels))]
-    ax.legend(handles, [_short(lab) for lab in labels], loc='upper center',
-              bbox_to_anchor=(0.5, -0.08), ncol=min(4, len(labels)), fontsize=8)
+    ax.legend(
+        handles,
+        [_short(lab) for lab in labels],
+        loc='upper center',
+        bbox_to_anchor=(0.5, -0.08),
+        ncol=min(4, len(labels)),
+        fontsize=8,
+    )
     ax.set_xlabel('time step (primary action)')
-    ax.set_title(f'{model.task.name}: event sequences of {len(people)} people by high-level cluster')
+    ax.set_title(
+        f'{model.task.name}: event sequences of {len(people)} people by high-level cluster'
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -71,15 +102,21 @@ def plot_accuracy(report, path, title=''):
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for method, result in report['methods'].items():
         curve = result['per_timestep']
-        ax.plot(range(1, len(curve) + 1), curve, marker='o', markersize=3,
-                label=f"{method} ({result['mean']:.3f})")
+        ax.plot(
+            range(1, len(curve) + 1),
+            curve,
+            marker='o',
+            markersize=3,
+            label=f'{method} ({result["mean"]:.3f})',
+        )
     ax.set_xlabel('time step t (predicting the step set before primary action t)')
     ax.set_ylabel('accuracy')
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(title or f"leave-one-user-out, {report['n_users']} users, "
-                          f"{report['trials']} trials")
+    ax.set_title(
+        title or f'leave-one-user-out, {report["n_users"]} users, {report["trials"]} trials'
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -88,17 +125,24 @@ def plot_accuracy(report, path, title=''):
 def plot_model(model, out_dir):
     """Write the high-level dendrogram, one low-level dendrogram per event and the event bars."""
     from pathlib import Path
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = [out / 'high_level_dendrogram.png', out / 'event_sequences.png']
-    plot_dendrogram(model.high, f'{model.task.name}: high-level clusters (event sequences)',
-                    written[0], lambda s: ' > '.join(_short(lab) for lab in s))
+    plot_dendrogram(
+        model.high,
+        f'{model.task.name}: high-level clusters (event sequences)',
+        written[0],
+        lambda s: ' > '.join(_short(lab) for lab in s),
+    )
     plot_event_sequences(model, written[1])
     for (label, occurrence), (_, clustering) in model.low.items():
-        name = f"low_level_{'+'.join(label) or 'NOOP'}_{occurrence}.png"
-        plot_dendrogram(clustering,
-                        f'{model.task.name}: low-level clusters of event {_short(label)} '
-                        f'#{occurrence + 1}', out / name,
-                        _steps_text)
+        name = f'low_level_{"+".join(label) or "NOOP"}_{occurrence}.png'
+        plot_dendrogram(
+            clustering,
+            f'{model.task.name}: low-level clusters of event {_short(label)} #{occurrence + 1}',
+            out / name,
+            _steps_text,
+        )
         written.append(out / name)
     return written

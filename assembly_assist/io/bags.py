@@ -19,6 +19,8 @@ A session ends when every primary action of the task is done, or when a primary 
 current session comes again (a new person, e.g. after ``/assembly/reset`` in a bag written by
 ``ros2 bag record``); each session with a primary action is one demonstration.
 """
+from __future__ import annotations
+
 import json
 import os
 import struct

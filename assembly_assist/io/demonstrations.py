@@ -3,6 +3,8 @@
 Every token must be declared by the task; errors name file, line and token
 (``assembly_assist.method.demonstration``).
 """
+from __future__ import annotations
+
 import csv
 import re
 from pathlib import Path

@@ -3,6 +3,8 @@
 It holds the task, the options, the training demonstrations and both stages' clusters with their
 thresholds and scores; loading checks the format, its version and the task.
 """
+from __future__ import annotations
+
 import json
 from pathlib import Path
 

@@ -1,4 +1,6 @@
 """Where the bundled files (config/, models/, data/) are: the source tree, else the install."""
+from __future__ import annotations
+
 import sys
 from pathlib import Path
 

@@ -1,4 +1,5 @@
 """Demonstrations from rosbag2 session bags."""
+from __future__ import annotations
 
 from assembly_assist.interfaces import NOOP, TOPICS
 from assembly_assist.io.bags import (

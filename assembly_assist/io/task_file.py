@@ -1,4 +1,6 @@
 """Task definition files (INTERFACES.md, Task definition): YAML, checked on load."""
+from __future__ import annotations
+
 from assembly_assist.io.resources import read_yaml
 from assembly_assist.method.task import TaskError, task_from_dict
 

@@ -10,6 +10,8 @@ people has dispersion W_c = sum_{i,j in c} w_i w_j d_ij^2 / (2 n_c), the whole s
 likewise, and CH = ((T - W) / (k - 1)) / (W / (n - k)) for k clusters of n people, W = sum W_c.
 On Euclidean data this is scikit-learn's calinski_harabasz_score.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np

@@ -2,6 +2,8 @@
 
 Every token must be declared by the task; errors name where the demonstration came from.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 
 from assembly_assist.method.task import NOOP, TaskError

@@ -11,6 +11,8 @@ All pairs are computed in one vectorised dynamic programme over numpy arrays, on
 every pair's table at a time, so that thousands of pairs cost about as much as a handful would in
 plain Python.
 """
+from __future__ import annotations
+
 import numpy as np
 
 PAIRS_PER_CHUNK = 4000
@@ -66,10 +68,10 @@ def _distances(a_codes, a_len, b_codes, b_len, n_symbols):
         a_sym = a_codes[:, i - 1]
         b_sym = b_codes[:, j - 1]
         k = last_a[rows, i - 1, b_sym]
-        l = last_b[rows, j - 1, a_sym]
+        m_b = last_b[rows, j - 1, a_sym]
         cost = np.where(a_sym == b_sym, 0, 2)
         best = np.minimum(h[:, i, j] + cost, np.minimum(h[:, i + 1, j], h[:, i, j + 1]) + 1)
-        swap = h[rows, k, l] + (i - k - 1) + 1 + (j - l - 1)
+        swap = h[rows, k, m_b] + (i - k - 1) + 1 + (j - m_b - 1)
         h[:, i + 1, j + 1] = np.minimum(best, swap)
     return h[rows[:, 0], a_len + 1, b_len + 1]
 

@@ -7,6 +7,8 @@ repeated for N trials of the random tie-breaks. Reported per method: the mean ov
 user's accuracy, its standard error, each user's accuracy and the accuracy at each time step; and a
 paired t-test on the users' accuracies between every two methods.
 """
+from __future__ import annotations
+
 import itertools
 import math
 import random
@@ -39,7 +41,7 @@ def evaluate(task, demos, methods, trials=100, seed=0, options=None, progress=Tr
     hits = {m: {} for m in methods}
     bar = tqdm(total=len(folds) * len(methods), desc='evaluate', unit='fold',
                disable=not progress)
-    for fold, (user, training, held_out) in enumerate(folds):
+    for fold, (_user, training, held_out) in enumerate(folds):
         model = train(task, training, **options)
         people = [person_of(d.tokens, task, model.options['abstraction'],
                             model.options['events_from']) for d in held_out]

@@ -4,6 +4,8 @@ High level: people are clustered on their event sequences. Low level: for each e
 and its occurrence, see ``steps.event_keys``), the people who performed it are clustered on the
 step sets they performed within it. The model file is ``assembly_assist.io.model_file``.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 
 from assembly_assist.method.clustering import (

@@ -23,12 +23,15 @@ over), the prediction falls back to the next stage below: the events-only predic
 frequent step set at that time step, then NOOP. Ties are broken by a seeded random generator, so
 the same calls with the same seed give the same predictions.
 
-Methods: ``two-stage`` (the paper's), ``event`` (events only: steps 1-3, then the most frequent step
-at that position of the coming event among the high-level cluster's members), ``one-stage``
+Methods: ``two-stage`` (the paper's), ``event`` (events only: steps 1-3, then the most frequent
+step at that position of the coming event among the high-level cluster's members), ``one-stage``
 (clusters of primary-action sequences, then the most frequent next step of the matching members),
 ``most-frequent`` (the most frequent step set at each time step) and ``markov`` (a first-order
 Markov chain on step sets).
 """
+
+from __future__ import annotations
+
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -138,7 +141,7 @@ class Index:
             found = events(basis)
             labels = tuple(e.label for e in found)
             for key, event in zip(event_keys(labels), found):
-                for p, step in enumerate(steps[event.start:event.stop]):
+                for p, step in enumerate(steps[event.start : event.stop]):
                     _count(self.event_steps, (cluster, labels, key, p), step, weight)
             started = 0
             for t in range(len(steps)):
@@ -146,7 +149,7 @@ class Index:
                     started += 1
                 coming = started - 1
                 start = found[coming].start
-                entry = self.high_prefix.setdefault((t, labels[:started - (start == t)]), {})
+                entry = self.high_prefix.setdefault((t, labels[: started - (start == t)]), {})
                 _count(entry.setdefault(cluster, {}), labels, (coming, start), weight)
         self.high_by_time = {}
         for (t, prefix), entry in self.high_prefix.items():
@@ -156,7 +159,7 @@ class Index:
         self.low_prefix = {}
         self.low_by_position = {}
         self.low_has_dominant = {}
-        for key, (indices, clustering) in model.low.items():
+        for key, (_indices, clustering) in model.low.items():
             dominant = set(clustering.dominant())
             self.low_has_dominant[key] = bool(dominant)
             leaves = Counter()
@@ -235,19 +238,24 @@ class Predictor:
     def _two_stage(self, steps, part_steps, primaries, t, rng):
         index = self.index
         options = self.model.options
-        history_events = events(event_basis(part_steps, primaries, self.model.task,
-                                            options['events_from']))
+        history_events = events(
+            event_basis(part_steps, primaries, self.model.task, options['events_from'])
+        )
         labels = tuple(e.label for e in history_events)
         entry = index.high_prefix.get((t, labels))
         explained = entry is not None
         if entry is None:
-            entry = _merge(_nearest(labels, index.high_by_time.get(t, _EMPTY), index.nearest_cache))
+            entry = _merge(
+                _nearest(labels, index.high_by_time.get(t, _EMPTY), index.nearest_cache)
+            )
         else:
             entry = {c: [v] for c, v in entry.items()}
         if not entry:
             return self._frequent(t, rng, Prediction((), t, self.method, explained=False))
-        counts = {c: sum(sum(counter.values()) for sequences in values
-                         for counter in sequences.values()) for c, values in entry.items()}
+        counts = {
+            c: sum(sum(counter.values()) for sequences in values for counter in sequences.values())
+            for c, values in entry.items()
+        }
         posterior = _posterior(counts)
         high, _ = _mode(counts, rng)
         sequences = Counter()
@@ -263,10 +271,16 @@ class Predictor:
             start = own.start if own is not None and own.label == likely[coming] else t
         start = min(start, t)
         key = event_keys(likely)[coming]
-        prediction = Prediction((), t, self.method, confidence=posterior[high],
-                                high_cluster=None if high < 0 else high,
-                                posterior={str(c): p for c, p in posterior.items()},
-                                event=key, explained=explained)
+        prediction = Prediction(
+            (),
+            t,
+            self.method,
+            confidence=posterior[high],
+            high_cluster=None if high < 0 else high,
+            posterior={str(c): p for c, p in posterior.items()},
+            event=key,
+            explained=explained,
+        )
         position = t - start
         if self.method == 'two-stage' and index.low_has_dominant.get(key):
             low = self._low_level(key, position, tuple(steps[start:t]), rng, prediction)
@@ -279,8 +293,9 @@ class Predictor:
         entry = index.low_prefix.get((key, position, prefix))
         if entry is None:
             prediction.explained = False
-            found = _nearest(prefix, index.low_by_position.get((key, position), _EMPTY),
-                             index.nearest_cache)
+            found = _nearest(
+                prefix, index.low_by_position.get((key, position), _EMPTY), index.nearest_cache
+            )
             entry = {c: _sum_counters(v) for c, v in _merge(found).items()}
         if not entry:
             return None
@@ -314,8 +329,11 @@ class OneStageIndex:
     """The one-stage baseline: clusters of primary-action sequences (paper Sec. V, baseline)."""
 
     def __init__(self, model):
-        clustering = cluster_sequences([p.primaries for p in model.people],
-                                       model.options['linkage'], model.options['zero_dispersion'])
+        clustering = cluster_sequences(
+            [p.primaries for p in model.people],
+            model.options['linkage'],
+            model.options['zero_dispersion'],
+        )
         self.clustering = clustering
         dominant = set(clustering.dominant())
         self.prefix = {}
@@ -344,7 +362,12 @@ class OneStageIndex:
         posterior = _posterior(counts)
         cluster, _ = _mode(counts, rng)
         step, share = _mode(entry[cluster], rng)
-        return Prediction(step, t, 'one-stage', confidence=posterior[cluster] * share,
-                          high_cluster=None if cluster < 0 else cluster,
-                          posterior={str(c): p for c, p in posterior.items()},
-                          explained=explained)
+        return Prediction(
+            step,
+            t,
+            'one-stage',
+            confidence=posterior[cluster] * share,
+            high_cluster=None if cluster < 0 else cluster,
+            posterior={str(c): p for c, p in posterior.items()},
+            explained=explained,
+        )

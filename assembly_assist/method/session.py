@@ -1,4 +1,7 @@
-"""The online session of one person (paper Sec. III, Online Execution Phase; INTERFACES.md, Step semantics)."""
+"""The online session of one person (Sec. III, Online Execution Phase; INTERFACES.md)."""
+
+from __future__ import annotations
+
 import random
 
 from assembly_assist.method.predictors import Predictor
@@ -28,8 +31,14 @@ class OnlineSession:
     abstention, below ``confidence_threshold``, counts as NOOP).
     """
 
-    def __init__(self, model, method='two-stage', seed=0, assume_prediction_accepted=True,
-                 confidence_threshold=0.0):
+    def __init__(
+        self,
+        model,
+        method='two-stage',
+        seed=0,
+        assume_prediction_accepted=True,
+        confidence_threshold=0.0,
+    ):
         self.model = model
         self.task = model.task
         self.predictor = Predictor(model, method)
@@ -60,14 +69,17 @@ class OnlineSession:
 
     def _misfit(self, token, wanted):
         if self.task.is_primary(token) or self.task.is_secondary(token):
-            return SessionError('wrong_kind',
-                                f'{token!r} is not a {wanted} action of task {self.task.name}')
+            return SessionError(
+                'wrong_kind', f'{token!r} is not a {wanted} action of task {self.task.name}'
+            )
         return SessionError('undeclared', f'undeclared token {token!r} (task {self.task.name})')
 
     def add_secondary(self, token):
         """Record a secondary action (token, part type or NOOP) performed by or for the person."""
         if self.complete:
-            raise SessionError('complete', f'secondary action {token!r} after the task is complete')
+            raise SessionError(
+                'complete', f'secondary action {token!r} after the task is complete'
+            )
         if token == NOOP:
             self._explicit_noop = True
             return
@@ -80,8 +92,9 @@ class OnlineSession:
         if not self.task.is_primary(token):
             raise self._misfit(token, 'primary')
         if token in self.primaries:
-            raise SessionError('repeated',
-                               f'primary action {token!r} was already performed in this session')
+            raise SessionError(
+                'repeated', f'primary action {token!r} was already performed in this session'
+            )
         performed = list(self._pending)
         if not performed and not self._explicit_noop and self.assume_prediction_accepted:
             if self.prediction.text(self.confidence_threshold):

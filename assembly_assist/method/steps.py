@@ -12,6 +12,9 @@ subset of the label needs nothing new and continues the event (so NOOP, the empt
 every event). On the shelf-game data this gives 9 distinct event sequences among the 161 rounds,
 133 of them columns-then-shelves (cut by what each connection needs instead, the study's 11).
 """
+
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 from assembly_assist.interfaces import NOOP
@@ -73,9 +76,9 @@ def events(part_steps):
     """Cut a sequence of part-level step sets into events (Algorithm 1).
 
     Scanning the steps in order, a step set whose parts are a subset of the running event's parts
-    (NOOP included) extends it; any other step set closes the running event and opens a new one labelled by
-    its parts. Leading NOOP steps join the first event, and the last event is emitted too (the
-    paper's listing omits it). Returns a list of Event.
+    (NOOP included) extends it; any other step set closes the running event and opens a new one
+    labelled by its parts. Leading NOOP steps join the first event, and the last event is emitted
+    too (the paper's listing omits it). Returns a list of Event.
     """
     found = []
     label, start = (), 0
@@ -106,8 +109,10 @@ def event_basis(part_steps, primaries, task, events_from='steps'):
     if events_from == 'needs':
         missing = [a for a in primaries if a not in task.needs]
         if missing:
-            raise ValueError(f'task {task.name} declares no "needs" for {missing[:3]}: '
-                             "events_from 'needs' needs them for every primary action")
+            raise ValueError(
+                f'task {task.name} declares no "needs" for {missing[:3]}: '
+                "events_from 'needs' needs them for every primary action"
+            )
         return tuple(task.needs[a] for a in primaries)
     raise ValueError(f'unknown events_from {events_from!r} (use one of {EVENT_BASES})')
 

@@ -4,6 +4,8 @@ The paper (Sec. III, Problem Formulation) splits a demonstration into primary ac
 the person can do (connections), and secondary actions, which a robot can do for them (fetching
 parts). Each secondary action brings one part type.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 
 from assembly_assist.interfaces import NOOP

@@ -1,11 +1,12 @@
 """The fetch queue: which part the arm fetches next, from predicted steps and requests."""
+
 from __future__ import annotations
 
 PREDICTED, REQUESTED = 'prediction', 'request'
 
 
 def queue_fetches(queue: list, parts: list, source: str, supersede: bool) -> tuple:
-    """The fetch queue after parts arrive from source (PREDICTED or REQUESTED), and what it dropped.
+    """The fetch queue after parts arrive from source (PREDICTED or REQUESTED); what it dropped.
 
     Entries are (part, source). With supersede, a predicted step replaces the predicted fetches
     still waiting: each prediction is of the person's next step only, so the older ones are stale

@@ -3,6 +3,7 @@
 Everything is float64. pytorch-kinematics (and torch) is imported lazily, on the first call
 that needs the chain, so that modules which only read configuration start quickly.
 """
+
 from __future__ import annotations
 
 import functools
@@ -56,6 +57,7 @@ def load_arm(urdf: str) -> Arm:
         raise KinematicsError(f'cannot read URDF {path}: {exc.strerror}') from None
     import pytorch_kinematics as pk
     import torch
+
     # The tensors here are tiny (a few hundred 6-vectors): a second intra-op thread only adds
     # hand-over cost (cold planning measured 158 ms with 2 threads, 81 ms with 1).
     torch.set_num_threads(1)
@@ -68,8 +70,10 @@ def load_arm(urdf: str) -> Arm:
         raise KinematicsError(f'{path}: expected joints {list(JOINT_NAMES)}, found {list(names)}')
     lower, upper = (np.array(v, dtype=np.float64) for v in chain.get_joint_limits())
     if not np.all(upper > lower):
-        raise KinematicsError(f'{path}: every joint needs a limit with upper > lower '
-                              '(declare continuous joints revolute with wide limits)')
+        raise KinematicsError(
+            f'{path}: every joint needs a limit with upper > lower '
+            '(declare continuous joints revolute with wide limits)'
+        )
     lower.flags.writeable = False
     upper.flags.writeable = False
     return Arm(chain=chain, joint_names=names, lower=lower, upper=upper)
@@ -78,6 +82,7 @@ def load_arm(urdf: str) -> Arm:
 def forward(arm: Arm, q) -> np.ndarray:
     """Tool poses (..., 4, 4) in the base frame for joint vectors q (..., 6)."""
     import torch
+
     q = np.asarray(q, dtype=np.float64)
     flat = torch.from_numpy(np.ascontiguousarray(q.reshape(-1, q.shape[-1])))
     matrices = arm.chain.forward_kinematics(flat).get_matrix().numpy()
@@ -85,7 +90,7 @@ def forward(arm: Arm, q) -> np.ndarray:
 
 
 def pose(position, rpy) -> np.ndarray:
-    """Homogeneous 4x4 matrix from a position (m) and URDF roll-pitch-yaw (rad, fixed axes x-y-z)."""
+    """4x4 matrix from a position (m) and URDF roll-pitch-yaw (rad, fixed axes x-y-z)."""
     matrix = np.eye(4)
     matrix[:3, :3] = Rotation.from_euler('xyz', rpy).as_matrix()
     matrix[:3, 3] = position
@@ -108,7 +113,7 @@ def pose_errors(actual: np.ndarray, target: np.ndarray) -> tuple:
 
 
 def shift_turns(q, reference, lower, upper) -> np.ndarray:
-    """q with each angle moved by whole turns next to reference, inside [lower, upper] when possible."""
+    """Q with each angle moved by whole turns next to reference, in [lower, upper] if it can."""
     q = np.asarray(q, dtype=np.float64)
     reference = np.broadcast_to(np.asarray(reference, dtype=np.float64), q.shape)
     base = np.round((reference - q) / TWO_PI)
@@ -137,9 +142,10 @@ def near_singular(q, margin: float) -> np.ndarray:
 
 
 def ik_candidates(arm: Arm, targets: np.ndarray, seeds: np.ndarray, settings: IKSettings) -> tuple:
-    """Raw batched IK: solutions (T, S, 6) for targets (T, 4, 4) from seeds (S, 6), and converged (T, S)."""
+    """Raw batched IK: solutions (T, S, 6) for targets (T, 4, 4) from seeds (S, 6); converged."""
     import pytorch_kinematics as pk
     import torch
+
     solver = pk.PseudoInverseIK(
         arm.chain,
         retry_configs=torch.from_numpy(np.ascontiguousarray(seeds, dtype=np.float64)),
@@ -154,22 +160,36 @@ def ik_candidates(arm: Arm, targets: np.ndarray, seeds: np.ndarray, settings: IK
     return result.solutions.numpy(), result.converged.numpy()
 
 
-def select_solution(arm: Arm, targets: np.ndarray, solutions: np.ndarray, converged: np.ndarray,
-                    reference: np.ndarray, settings: IKSettings) -> tuple:
+def select_solution(
+    arm: Arm,
+    targets: np.ndarray,
+    solutions: np.ndarray,
+    converged: np.ndarray,
+    reference: np.ndarray,
+    settings: IKSettings,
+) -> tuple:
     """Pick the valid solution nearest reference: (joints (6,), target index) or raise IKError.
 
     Valid: converged, shifted by whole turns next to reference, within limits, away from
     singularities, and reaching its target within the tolerances by our own FK.
     """
     shifted = shift_turns(solutions, reference, arm.lower, arm.upper)
-    valid = converged & within_limits(arm, shifted) & ~near_singular(shifted, settings.singularity_margin)
+    valid = (
+        converged
+        & within_limits(arm, shifted)
+        & ~near_singular(shifted, settings.singularity_margin)
+    )
     if not valid.any():
-        raise IKError(f'no IK solution within joint limits and away from singularities '
-                      f'({int(converged.sum())} of {converged.size} attempts converged)')
+        raise IKError(
+            f'no IK solution within joint limits and away from singularities '
+            f'({int(converged.sum())} of {converged.size} attempts converged)'
+        )
     index = np.argwhere(valid)
     candidates = shifted[valid]
     position, rotation = pose_errors(forward(arm, candidates), targets[index[:, 0]])
-    accurate = (position <= settings.position_tolerance) & (rotation <= settings.rotation_tolerance)
+    accurate = (position <= settings.position_tolerance) & (
+        rotation <= settings.rotation_tolerance
+    )
     if not accurate.any():
         raise IKError('IK solutions miss the pose tolerance when checked by forward kinematics')
     motion = np.where(accurate, np.linalg.norm(candidates - reference, axis=-1), np.inf)
@@ -177,8 +197,13 @@ def select_solution(arm: Arm, targets: np.ndarray, solutions: np.ndarray, conver
     return candidates[best], int(index[best, 0])
 
 
-def solve_ik(arm: Arm, targets: np.ndarray, reference: np.ndarray, restarts: np.ndarray,
-             settings: IKSettings) -> tuple:
+def solve_ik(
+    arm: Arm,
+    targets: np.ndarray,
+    reference: np.ndarray,
+    restarts: np.ndarray,
+    settings: IKSettings,
+) -> tuple:
     """Joints reaching one of targets (T, 4, 4) with the least motion from reference (6,).
 
     One batched solve over seeds [reference, *restarts] x targets. Returns (joints, target index).
@@ -189,7 +214,7 @@ def solve_ik(arm: Arm, targets: np.ndarray, reference: np.ndarray, restarts: np.
 
 
 def random_configurations(arm: Arm, count: int, rng: np.random.Generator) -> np.ndarray:
-    """Uniform joint vectors within the limits, multi-turn joints restricted to one turn [0, 2 pi]."""
+    """Uniform joint vectors within the limits, multi-turn joints within [0, 2 pi]."""
     low = np.maximum(arm.lower, 0.0)
     high = np.minimum(arm.upper, TWO_PI)
     return rng.uniform(low, high, size=(count, len(arm.joint_names)))

@@ -4,6 +4,7 @@ Segments are time-optimal and time-synchronised across joints, with durations ro
 whole sample periods (ruckig's discrete duration), so that the concatenated trajectory has
 uniform samples. The community ruckig ignores position limits: `check_limits` checks them.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -21,7 +22,7 @@ class TrajectoryError(ValueError):
 
 @dataclass(frozen=True)
 class Limits:
-    """Per-joint limits: position (rad), velocity (rad/s), acceleration (rad/s^2), jerk (rad/s^3)."""
+    """Per-joint limits: position (rad), velocity (rad/s), acceleration (rad/s2), jerk (rad/s3)."""
 
     lower: np.ndarray
     upper: np.ndarray
@@ -53,7 +54,7 @@ class Waypoint:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Uniformly sampled joint trajectory: times (N,), positions/velocities/accelerations (N, dof)."""
+    """Uniformly sampled trajectory: times (N,), positions, velocities, accelerations (N, dof)."""
 
     joint_names: tuple
     times: np.ndarray
@@ -76,8 +77,10 @@ class Trajectory:
         raise KeyError(name)
 
 
-def rest_to_rest(start: np.ndarray, goal: np.ndarray, limits: Limits, period: float) -> ruckig.Trajectory:
-    """Time-optimal synchronised segment from rest at start to rest at goal, duration a multiple of period."""
+def rest_to_rest(
+    start: np.ndarray, goal: np.ndarray, limits: Limits, period: float
+) -> ruckig.Trajectory:
+    """Time-optimal synchronised rest-to-rest segment, its duration a multiple of period."""
     dofs = len(start)
     parameters = ruckig.InputParameter(dofs)
     parameters.current_position = list(map(float, start))
@@ -110,7 +113,9 @@ def sample_segment(segment: ruckig.Trajectory, period: float) -> tuple:
 def _sample_profile(profile, times: np.ndarray) -> tuple:
     """Position, velocity and acceleration of one joint's profile at times (s)."""
     if profile.brake.duration > 0.0 or profile.accel.duration > 0.0:
-        raise TrajectoryError('ruckig returned a braking pre-profile: the segment does not start at rest')
+        raise TrajectoryError(
+            'ruckig returned a braking pre-profile: the segment does not start at rest'
+        )
     phase_ends = np.cumsum(profile.t)
     phase = np.minimum(np.searchsorted(phase_ends, times, side='right'), len(profile.t) - 1)
     tau = times - (phase_ends[phase] - np.asarray(profile.t)[phase])
@@ -124,7 +129,9 @@ def _sample_profile(profile, times: np.ndarray) -> tuple:
     return position, velocity, acceleration
 
 
-def chain_goals(start: np.ndarray, goals: list, limits: Limits, period: float, joint_names: tuple) -> Trajectory:
+def chain_goals(
+    start: np.ndarray, goals: list, limits: Limits, period: float, joint_names: tuple
+) -> Trajectory:
     """Trajectory from rest at start through each goal in turn, one rest-to-rest segment each.
 
     The first sample is start at t = 0; segment joints appear once; a dwell holds the goal.
@@ -140,46 +147,77 @@ def chain_goals(start: np.ndarray, goals: list, limits: Limits, period: float, j
             samples[0][-1] = goal.positions  # remove round-off at the rest point
             parts.append(samples)
             count += len(samples[0])
-        waypoints.append(Waypoint(goal.name, (count - 1) * period, count - 1, np.asarray(goal.positions), goal.pose))
+        waypoints.append(
+            Waypoint(
+                goal.name, (count - 1) * period, count - 1, np.asarray(goal.positions), goal.pose
+            )
+        )
         hold = int(round(goal.dwell / period))
         if hold:
-            parts.append((np.repeat(goal.positions[None], hold, axis=0), np.zeros((hold, len(start))),
-                          np.zeros((hold, len(start)))))
+            parts.append(
+                (
+                    np.repeat(goal.positions[None], hold, axis=0),
+                    np.zeros((hold, len(start))),
+                    np.zeros((hold, len(start))),
+                )
+            )
             count += hold
         current = np.asarray(goal.positions, dtype=np.float64)
-    positions, velocities, accelerations = (np.concatenate([p[k] for p in parts]) for k in range(3))
-    return Trajectory(joint_names=tuple(joint_names), times=period * np.arange(count), positions=positions,
-                      velocities=velocities, accelerations=accelerations, waypoints=tuple(waypoints),
-                      sample_period=period)
+    positions, velocities, accelerations = (
+        np.concatenate([p[k] for p in parts]) for k in range(3)
+    )
+    return Trajectory(
+        joint_names=tuple(joint_names),
+        times=period * np.arange(count),
+        positions=positions,
+        velocities=velocities,
+        accelerations=accelerations,
+        waypoints=tuple(waypoints),
+        sample_period=period,
+    )
 
 
 def check_limits(trajectory: Trajectory, limits: Limits) -> None:
-    """Raise TrajectoryError unless every sample is finite and within all limits, times strictly increase."""
-    arrays = {'time': trajectory.times, 'position': trajectory.positions,
-              'velocity': trajectory.velocities, 'acceleration': trajectory.accelerations}
+    """Raise TrajectoryError unless all samples are finite, within limits, times increasing."""
+    arrays = {
+        'time': trajectory.times,
+        'position': trajectory.positions,
+        'velocity': trajectory.velocities,
+        'acceleration': trajectory.accelerations,
+    }
     for label, values in arrays.items():
         if not np.all(np.isfinite(values)):
             raise TrajectoryError(f'trajectory has a non-finite {label}')
     shape = trajectory.positions.shape
-    if len(trajectory.times) < 1 or shape != (len(trajectory.times), len(trajectory.joint_names)) \
-            or trajectory.velocities.shape != shape or trajectory.accelerations.shape != shape:
+    if (
+        len(trajectory.times) < 1
+        or shape != (len(trajectory.times), len(trajectory.joint_names))
+        or trajectory.velocities.shape != shape
+        or trajectory.accelerations.shape != shape
+    ):
         raise TrajectoryError('trajectory arrays disagree in shape')
     if np.any(np.diff(trajectory.times) <= 0.0):
         raise TrajectoryError('trajectory times are not strictly increasing')
     jerks = np.diff(trajectory.accelerations, axis=0) / np.diff(trajectory.times)[:, None]
     _check_bound('position', trajectory, trajectory.positions, limits.lower, limits.upper)
-    for label, values, bound in (('velocity', trajectory.velocities, limits.velocity),
-                                 ('acceleration', trajectory.accelerations, limits.acceleration),
-                                 ('jerk', jerks, limits.jerk)):
+    for label, values, bound in (
+        ('velocity', trajectory.velocities, limits.velocity),
+        ('acceleration', trajectory.accelerations, limits.acceleration),
+        ('jerk', jerks, limits.jerk),
+    ):
         _check_bound(label, trajectory, values, -bound, bound)
 
 
-def _check_bound(label: str, trajectory: Trajectory, values: np.ndarray, low: np.ndarray, high: np.ndarray) -> None:
-    """Raise TrajectoryError naming the first sample and joint where values leave [low, high] (with slack)."""
+def _check_bound(
+    label: str, trajectory: Trajectory, values: np.ndarray, low: np.ndarray, high: np.ndarray
+) -> None:
+    """Raise TrajectoryError at the first sample and joint outside [low, high] (with slack)."""
     slack = LIMIT_SLACK * np.maximum(np.abs(low), np.abs(high))
     outside = (values < low - slack) | (values > high + slack)
     if outside.any():
         sample, joint = np.argwhere(outside)[0]
-        raise TrajectoryError(f'{label} limit broken by {trajectory.joint_names[joint]} at '
-                              f't={trajectory.times[sample]:.2f} s: {values[sample, joint]:.4f} '
-                              f'outside [{low[joint]:.4f}, {high[joint]:.4f}]')
+        raise TrajectoryError(
+            f'{label} limit broken by {trajectory.joint_names[joint]} at '
+            f't={trajectory.times[sample]:.2f} s: {values[sample, joint]:.4f} '
+            f'outside [{low[joint]:.4f}, {high[joint]:.4f}]'
+        )

@@ -4,6 +4,7 @@
 reaches every slot is checked when a FetchPlanner is built on it (that needs the kinematics).
 All positions are in the robot base frame, metres; keys ending in `_deg` are degrees.
 """
+
 from __future__ import annotations
 
 import math
@@ -47,7 +48,7 @@ class PartType:
 
 @dataclass(frozen=True)
 class Handover:
-    """The tool pose (4x4) where the person takes the part, the offsets (m) before and after it, and the wait (s)."""
+    """Tool pose (4x4) where the person takes the part, offsets (m) before and after, wait (s)."""
 
     pose: np.ndarray
     approach: np.ndarray
@@ -86,17 +87,41 @@ def load_workcell(path: str | Path | None = None) -> Workcell:
 
 def _parse(path: Path, data) -> Workcell:
     """Workcell from the parsed YAML document."""
-    top = _mapping(data, 'the document', required=('home', 'limits', 'sample_period', 'grasp_dwell', 'ik',
-                                                   'handover', 'default_task', 'tasks'))
+    top = _mapping(
+        data,
+        'the document',
+        required=(
+            'home',
+            'limits',
+            'sample_period',
+            'grasp_dwell',
+            'ik',
+            'handover',
+            'default_task',
+            'tasks',
+        ),
+    )
     limits = _mapping(top['limits'], 'limits', required=('velocity', 'acceleration', 'jerk'))
     velocity = _vector(limits['velocity'], 'limits.velocity', DOF, positive=True)
     too_fast = velocity > np.array(HARDWARE_MAX_VELOCITY)
     if too_fast.any():
         joint = int(np.argmax(too_fast)) + 1
-        raise WorkcellError(f'limits.velocity of joint {joint} exceeds the hardware maximum '
-                            f'{HARDWARE_MAX_VELOCITY[joint - 1]} rad/s')
-    ik = _mapping(top['ik'], 'ik', required=('position_tolerance', 'rotation_tolerance_deg', 'iterations',
-                                             'restarts', 'random_seed', 'singularity_margin_deg'))
+        raise WorkcellError(
+            f'limits.velocity of joint {joint} exceeds the hardware maximum '
+            f'{HARDWARE_MAX_VELOCITY[joint - 1]} rad/s'
+        )
+    ik = _mapping(
+        top['ik'],
+        'ik',
+        required=(
+            'position_tolerance',
+            'rotation_tolerance_deg',
+            'iterations',
+            'restarts',
+            'random_seed',
+            'singularity_margin_deg',
+        ),
+    )
     tasks = _mapping(top['tasks'], 'tasks', free=True)
     if not tasks:
         raise WorkcellError('tasks is empty')
@@ -104,7 +129,9 @@ def _parse(path: Path, data) -> Workcell:
     _unique_slot_names(parsed_tasks)
     default_task = str(top['default_task'])
     if default_task not in parsed_tasks:
-        raise WorkcellError(f"default_task '{default_task}' is not among tasks {sorted(parsed_tasks)}")
+        raise WorkcellError(
+            f"default_task '{default_task}' is not among tasks {sorted(parsed_tasks)}"
+        )
     return Workcell(
         path=path,
         home=_vector(top['home'], 'home', DOF),
@@ -114,12 +141,17 @@ def _parse(path: Path, data) -> Workcell:
         sample_period=_number(top['sample_period'], 'sample_period', positive=True),
         grasp_dwell=_number(top['grasp_dwell'], 'grasp_dwell', minimum=0.0),
         ik=IKSettings(
-            position_tolerance=_number(ik['position_tolerance'], 'ik.position_tolerance', positive=True),
-            rotation_tolerance=math.radians(_number(ik['rotation_tolerance_deg'], 'ik.rotation_tolerance_deg',
-                                                    positive=True)),
+            position_tolerance=_number(
+                ik['position_tolerance'], 'ik.position_tolerance', positive=True
+            ),
+            rotation_tolerance=math.radians(
+                _number(ik['rotation_tolerance_deg'], 'ik.rotation_tolerance_deg', positive=True)
+            ),
             iterations=_integer(ik['iterations'], 'ik.iterations', minimum=1),
-            singularity_margin=math.radians(_number(ik['singularity_margin_deg'], 'ik.singularity_margin_deg',
-                                                    minimum=0.0))),
+            singularity_margin=math.radians(
+                _number(ik['singularity_margin_deg'], 'ik.singularity_margin_deg', minimum=0.0)
+            ),
+        ),
         ik_restarts=_integer(ik['restarts'], 'ik.restarts', minimum=0),
         random_seed=_integer(ik['random_seed'], 'ik.random_seed', minimum=0),
         handover=_handover(top['handover']),
@@ -130,10 +162,14 @@ def _parse(path: Path, data) -> Workcell:
 
 def _handover(data) -> Handover:
     """Handover from its YAML mapping."""
-    entry = _mapping(data, 'handover', required=('position', 'rpy_deg', 'approach', 'retreat', 'dwell'))
+    entry = _mapping(
+        data, 'handover', required=('position', 'rpy_deg', 'approach', 'retreat', 'dwell')
+    )
     return Handover(
-        pose=pose(_vector(entry['position'], 'handover.position', 3),
-                  np.radians(_vector(entry['rpy_deg'], 'handover.rpy_deg', 3))),
+        pose=pose(
+            _vector(entry['position'], 'handover.position', 3),
+            np.radians(_vector(entry['rpy_deg'], 'handover.rpy_deg', 3)),
+        ),
         approach=_vector(entry['approach'], 'handover.approach', 3),
         retreat=_vector(entry['retreat'], 'handover.retreat', 3),
         dwell=_number(entry['dwell'], 'handover.dwell', minimum=0.0),
@@ -150,8 +186,17 @@ def _task(data, where: str) -> dict:
 
 def _part(name: str, data, where: str) -> PartType:
     """One part type from its YAML mapping."""
-    entry = _mapping(data, where, required=('grasp_height', 'approach_distance', 'lift_height',
-                                            'tool_rotations_deg', 'slots'))
+    entry = _mapping(
+        data,
+        where,
+        required=(
+            'grasp_height',
+            'approach_distance',
+            'lift_height',
+            'tool_rotations_deg',
+            'slots',
+        ),
+    )
     rotations = entry['tool_rotations_deg']
     if not isinstance(rotations, list) or not rotations:
         raise WorkcellError(f'{where}.tool_rotations_deg must be a non-empty list of angles')
@@ -161,9 +206,13 @@ def _part(name: str, data, where: str) -> PartType:
     return PartType(
         name=name,
         grasp_height=_number(entry['grasp_height'], f'{where}.grasp_height'),
-        approach_distance=_number(entry['approach_distance'], f'{where}.approach_distance', positive=True),
+        approach_distance=_number(
+            entry['approach_distance'], f'{where}.approach_distance', positive=True
+        ),
         lift_height=_number(entry['lift_height'], f'{where}.lift_height', positive=True),
-        tool_rotations=tuple(math.radians(_number(r, f'{where}.tool_rotations_deg')) for r in rotations),
+        tool_rotations=tuple(
+            math.radians(_number(r, f'{where}.tool_rotations_deg')) for r in rotations
+        ),
         slots=tuple(_slot(slot, f'{where}.slots[{i}]') for i, slot in enumerate(slots)),
     )
 
@@ -171,8 +220,11 @@ def _part(name: str, data, where: str) -> PartType:
 def _slot(data, where: str) -> Slot:
     """One storage slot from its YAML mapping."""
     entry = _mapping(data, where, required=('name', 'position', 'yaw_deg'))
-    return Slot(name=str(entry['name']), position=_vector(entry['position'], f'{where}.position', 3),
-                yaw=math.radians(_number(entry['yaw_deg'], f'{where}.yaw_deg')))
+    return Slot(
+        name=str(entry['name']),
+        position=_vector(entry['position'], f'{where}.position', 3),
+        yaw=math.radians(_number(entry['yaw_deg'], f'{where}.yaw_deg')),
+    )
 
 
 def _unique_slot_names(tasks: dict) -> None:
@@ -184,21 +236,25 @@ def _unique_slot_names(tasks: dict) -> None:
             raise WorkcellError(f'task {task}: slot names used twice: {", ".join(duplicates)}')
 
 
-def _mapping(data, where: str, required: tuple = (), optional: tuple = (), free: bool = False) -> dict:
-    """data as a dict with the required keys and, unless free, no keys beyond required and optional."""
+def _mapping(
+    data, where: str, required: tuple = (), optional: tuple = (), free: bool = False
+) -> dict:
+    """Data as a dict with the required keys and, unless free, no others beyond optional."""
     if not isinstance(data, dict):
         raise WorkcellError(f'{where} must be a mapping')
     missing = [key for key in required if key not in data]
     if missing:
         raise WorkcellError(f'{where} lacks {", ".join(missing)}')
-    unknown = sorted(str(key) for key in data if not free and key not in required and key not in optional)
+    unknown = sorted(
+        str(key) for key in data if not free and key not in required and key not in optional
+    )
     if unknown:
         raise WorkcellError(f'{where} has unknown keys: {", ".join(unknown)}')
     return data
 
 
 def _number(value, where: str, positive: bool = False, minimum: float | None = None) -> float:
-    """value as a finite float, checked against the bounds."""
+    """Value as a finite float, checked against the bounds."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise WorkcellError(f'{where} must be a finite number, got {value!r}')
     if positive and value <= 0:
@@ -209,14 +265,14 @@ def _number(value, where: str, positive: bool = False, minimum: float | None = N
 
 
 def _integer(value, where: str, minimum: int) -> int:
-    """value as an int of at least minimum."""
+    """Value as an int of at least minimum."""
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise WorkcellError(f'{where} must be an integer of at least {minimum}, got {value!r}')
     return value
 
 
 def _vector(value, where: str, size: int, positive: bool = False) -> np.ndarray:
-    """value as a float64 array of the given size, every entry finite (and positive if asked)."""
+    """Value as a float64 array of the given size, every entry finite (and positive if asked)."""
     if not isinstance(value, list) or len(value) != size:
         raise WorkcellError(f'{where} must be a list of {size} numbers')
     array = np.array([_number(v, f'{where}[{i}]', positive=positive) for i, v in enumerate(value)])

@@ -11,6 +11,8 @@ A node whose module is missing or does not import is skipped with a log line.
 ``-p`` parameters and everything after ``--ros-args`` go to every node (parameters are matched by
 name, so e.g. a topic name set once reaches all nodes); ``--model`` only to infer_node.
 """
+from __future__ import annotations
+
 import argparse
 import importlib
 import signal

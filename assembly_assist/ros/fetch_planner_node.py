@@ -1,9 +1,10 @@
-"""fetch_planner_node: turns predicted steps and fetch requests into arm trajectories (thin ROS shell).
+"""fetch_planner_node: predicted steps and fetch requests into arm trajectories (thin ROS shell).
 
 Each part type of a predicted step (or a fetch request) queues one fetch. Fetches run one at a
 time: the next one is planned from where the last one ended, once its trajectory's duration has
 elapsed and the joint states (if any arrive) have reached its final point.
 """
+
 from __future__ import annotations
 
 import sys
@@ -25,42 +26,70 @@ from assembly_assist.ros.node_util import Parameter, declare_parameters, qos_pro
 
 NODE_NAME = 'fetch_planner_node'
 PARAMETERS = {
-    'workcell': Parameter('', 'path of the workcell YAML; empty: the bundled config/workcell.yaml'),
+    'workcell': Parameter(
+        '', 'path of the workcell YAML; empty: the bundled config/workcell.yaml'
+    ),
     'urdf': Parameter('', 'path of the arm URDF; empty: the bundled models/j2n6s300.urdf'),
-    'task': Parameter('', "task whose storage slots serve the fetches; empty: the workcell's "
-                          'default_task'),
-    'prediction_topic': Parameter(FETCH_TOPICS['prediction_topic'],
-                                  'predicted step: part types joined by ","'),
-    'fetch_request_topic': Parameter(FETCH_TOPICS['fetch_request_topic'], 'one part type to fetch'),
-    'fetch_status_topic': Parameter(FETCH_TOPICS['fetch_status_topic'],
-                                    'DiagnosticStatus: planned / executing / done / failed'),
-    'joint_states_topic': Parameter(FETCH_TOPICS['joint_states_topic'],
-                                    'the arm joint states (sensor data QoS)'),
+    'task': Parameter(
+        '', "task whose storage slots serve the fetches; empty: the workcell's default_task"
+    ),
+    'prediction_topic': Parameter(
+        FETCH_TOPICS['prediction_topic'], 'predicted step: part types joined by ","'
+    ),
+    'fetch_request_topic': Parameter(
+        FETCH_TOPICS['fetch_request_topic'], 'one part type to fetch'
+    ),
+    'fetch_status_topic': Parameter(
+        FETCH_TOPICS['fetch_status_topic'], 'DiagnosticStatus: planned / executing / done / failed'
+    ),
+    'joint_states_topic': Parameter(
+        FETCH_TOPICS['joint_states_topic'], 'the arm joint states (sensor data QoS)'
+    ),
     'trajectory_topic': Parameter(FETCH_TOPICS['trajectory_topic'], 'JointTrajectory out'),
-    'arrival_tolerance': Parameter(0.01, 'rad: joint states this close to the final point count '
-                                         'as arrived', low=0.0, high=3.14),
-    'arrival_timeout': Parameter(5.0, 's after the trajectory duration before an unfinished '
-                                      'fetch fails', low=0.0, high=3600.0),
-    'supersede_predictions': Parameter(True, 'a new predicted step replaces the predicted '
-                                             'fetches not started yet (requested fetches always '
-                                             'stay queued)'),
+    'arrival_tolerance': Parameter(
+        0.01,
+        'rad: joint states this close to the final point count as arrived',
+        low=0.0,
+        high=3.14,
+    ),
+    'arrival_timeout': Parameter(
+        5.0,
+        's after the trajectory duration before an unfinished fetch fails',
+        low=0.0,
+        high=3600.0,
+    ),
+    'supersede_predictions': Parameter(
+        True,
+        'a new predicted step replaces the predicted '
+        'fetches not started yet (requested fetches always '
+        'stay queued)',
+    ),
 }
 
 
 def to_joint_trajectory(trajectory) -> JointTrajectory:
-    """trajectory_msgs/JointTrajectory of a planned trajectory (header stamp zero: start on receipt)."""
+    """The JointTrajectory of a planned trajectory (header stamp zero: start on receipt)."""
     message = JointTrajectory()
     message.joint_names = list(trajectory.joint_names)
     nanoseconds = np.round(trajectory.times * 1e9).astype(np.int64)
     message.points = [
-        JointTrajectoryPoint(positions=p.tolist(), velocities=v.tolist(), accelerations=a.tolist(),
-                             time_from_start=Duration(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000)))
-        for p, v, a, ns in zip(trajectory.positions, trajectory.velocities, trajectory.accelerations, nanoseconds)]
+        JointTrajectoryPoint(
+            positions=p.tolist(),
+            velocities=v.tolist(),
+            accelerations=a.tolist(),
+            time_from_start=Duration(
+                sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000)
+            ),
+        )
+        for p, v, a, ns in zip(
+            trajectory.positions, trajectory.velocities, trajectory.accelerations, nanoseconds
+        )
+    ]
     return message
 
 
 def joint_vector(message: JointState) -> np.ndarray | None:
-    """The arm's joints 1..6 from a JointState (any order, extra joints ignored); None if absent or not finite."""
+    """The arm's joints 1..6 of a JointState (any order, extras ignored); None if absent or NaN."""
     index = {name: i for i, name in enumerate(message.name)}
     if not all(name in index and index[name] < len(message.position) for name in JOINT_NAMES):
         return None
@@ -69,14 +98,15 @@ def joint_vector(message: JointState) -> np.ndarray | None:
 
 
 class FetchPlannerNode(Node):
-    """Queues fetches, plans them with a FetchPlanner and publishes their trajectories and status."""
+    """Queues fetches, plans them with a FetchPlanner, publishes trajectories and status."""
 
     def __init__(self, **kwargs):
-        """Declare parameters, build the planner (WorkcellError/KinematicsError on bad files), connect topics."""
+        """Declare parameters, build the planner (errors on bad files), connect topics."""
         super().__init__(NODE_NAME, **kwargs)
         value = declare_parameters(self, PARAMETERS)
-        self.planner = FetchPlanner.from_files(value['workcell'] or None, value['urdf'] or None,
-                                               value['task'] or None)
+        self.planner = FetchPlanner.from_files(
+            value['workcell'] or None, value['urdf'] or None, value['task'] or None
+        )
         self.tolerance = float(value['arrival_tolerance'])
         self.timeout = float(value['arrival_timeout'])
         self.supersede = bool(value['supersede_predictions'])
@@ -86,15 +116,25 @@ class FetchPlannerNode(Node):
         self.joint_state = None
         latched = qos_profile(QOS['prediction_topic'])
         reliable = qos_profile(QOS['fetch_request_topic'])
-        self.status_publisher = self.create_publisher(DiagnosticStatus, value['fetch_status_topic'], reliable)
-        self.trajectory_publisher = self.create_publisher(JointTrajectory, value['trajectory_topic'], reliable)
+        self.status_publisher = self.create_publisher(
+            DiagnosticStatus, value['fetch_status_topic'], reliable
+        )
+        self.trajectory_publisher = self.create_publisher(
+            JointTrajectory, value['trajectory_topic'], reliable
+        )
         self.create_subscription(String, value['prediction_topic'], self.on_prediction, latched)
         self.create_subscription(String, value['fetch_request_topic'], self.on_request, reliable)
-        self.create_subscription(JointState, value['joint_states_topic'], self.on_joint_state,
-                                 qos_profile(QOS['joint_states_topic']))
+        self.create_subscription(
+            JointState,
+            value['joint_states_topic'],
+            self.on_joint_state,
+            qos_profile(QOS['joint_states_topic']),
+        )
         self.create_timer(0.05, self.tick)
-        self.get_logger().info(f'planning fetches for task {self.planner.task} '
-                               f'(parts: {", ".join(self.planner.parts)})')
+        self.get_logger().info(
+            f'planning fetches for task {self.planner.task} '
+            f'(parts: {", ".join(self.planner.parts)})'
+        )
 
     def on_prediction(self, message: String) -> None:
         """Queue one fetch per part type of a predicted step; abstain on NOOP or empty."""
@@ -107,8 +147,10 @@ class FetchPlannerNode(Node):
             self.get_logger().info(f'predicted step {message.data!r}: nothing to fetch')
         self.queue, dropped = queue_fetches(self.queue, parts, PREDICTED, self.supersede)
         if dropped:
-            self.get_logger().info(f'predicted step {message.data!r} replaces the waiting '
-                                   f'predicted fetches of {", ".join(dropped)}')
+            self.get_logger().info(
+                f'predicted step {message.data!r} replaces the waiting '
+                f'predicted fetches of {", ".join(dropped)}'
+            )
 
     def on_request(self, message: String) -> None:
         """Queue a fetch of one part type."""
@@ -122,13 +164,15 @@ class FetchPlannerNode(Node):
         """Keep the latest complete, finite joint state of the arm."""
         values = joint_vector(message)
         if values is None:
-            self.get_logger().warning('ignoring a joint state without finite values for all arm joints',
-                                      throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                'ignoring a joint state without finite values for all arm joints',
+                throttle_duration_sec=5.0,
+            )
         else:
             self.joint_state = values
 
     def tick(self) -> None:
-        """Finish the active fetch when it has arrived (or timed out); otherwise start the next one."""
+        """Finish the active fetch once arrived (or timed out); otherwise start the next one."""
         if self.active is not None:
             self.check_active()
         if self.active is None and self.queue:
@@ -136,19 +180,28 @@ class FetchPlannerNode(Node):
             self.start(part)
 
     def check_active(self) -> None:
-        """Publish done when the duration elapsed and the arm is at the final point; failed after the timeout."""
+        """Done once the duration elapsed and the arm is at the end; failed after the timeout."""
         trajectory, started = self.active
         elapsed = (self.get_clock().now() - started).nanoseconds * 1e-9
         final = trajectory.positions[-1]
-        arrived = self.joint_state is None or np.max(np.abs(self.joint_state - final)) <= self.tolerance
+        arrived = (
+            self.joint_state is None or np.max(np.abs(self.joint_state - final)) <= self.tolerance
+        )
         if elapsed >= trajectory.duration and arrived:
             self.active, self.last_end = None, final
-            self.publish_status('done', trajectory.part, duration=trajectory.duration, slot=trajectory.slot)
+            self.publish_status(
+                'done', trajectory.part, duration=trajectory.duration, slot=trajectory.slot
+            )
         elif elapsed >= trajectory.duration + self.timeout:
             self.active, self.last_end = None, None
-            self.publish_status('failed', trajectory.part, duration=trajectory.duration, slot=trajectory.slot,
-                                reason=f'the arm did not reach the final point within {self.timeout:.1f} s '
-                                       'after the trajectory ended')
+            self.publish_status(
+                'failed',
+                trajectory.part,
+                duration=trajectory.duration,
+                slot=trajectory.slot,
+                reason=f'the arm did not reach the final point within {self.timeout:.1f} s '
+                'after the trajectory ended',
+            )
 
     def start(self, part: str) -> None:
         """Plan a fetch of part and publish it; a failure is reported on the status topic."""
@@ -166,29 +219,51 @@ class FetchPlannerNode(Node):
         self.trajectory_publisher.publish(to_joint_trajectory(trajectory))
         self.active = (trajectory, self.get_clock().now())
         self.publish_status('executing', part, duration=trajectory.duration, slot=trajectory.slot)
-        self.get_logger().info(f'fetching {part} from {trajectory.slot}: {trajectory.duration:.2f} s')
+        self.get_logger().info(
+            f'fetching {part} from {trajectory.slot}: {trajectory.duration:.2f} s'
+        )
 
     def start_joints(self) -> np.ndarray | None:
-        """Where the next fetch starts: the last fetch's end if the arm is there, else the joint state, else home."""
+        """Where the next fetch starts: the last end if the arm is there, else its state."""
         if self.joint_state is None:
             return self.last_end
-        if self.last_end is not None and np.max(np.abs(self.joint_state - self.last_end)) <= self.tolerance:
+        if (
+            self.last_end is not None
+            and np.max(np.abs(self.joint_state - self.last_end)) <= self.tolerance
+        ):
             return self.last_end
         return self.joint_state
 
-    def publish_status(self, state: str, part: str, duration: float | None = None, slot: str = '',
-                       reason: str = '') -> None:
-        """Publish a DiagnosticStatus: message = state, values part, duration (s), slot, reason, queued."""
-        values = {'part': part, 'duration': '' if duration is None else f'{duration:.3f}', 'slot': slot,
-                  'reason': reason, 'queued': str(len(self.queue))}
+    def publish_status(
+        self,
+        state: str,
+        part: str,
+        duration: float | None = None,
+        slot: str = '',
+        reason: str = '',
+    ) -> None:
+        """Publish a DiagnosticStatus: the state, part, duration (s), slot, reason, queued."""
+        values = {
+            'part': part,
+            'duration': '' if duration is None else f'{duration:.3f}',
+            'slot': slot,
+            'reason': reason,
+            'queued': str(len(self.queue)),
+        }
         level = DiagnosticStatus.ERROR if state == 'failed' else DiagnosticStatus.OK
-        self.status_publisher.publish(DiagnosticStatus(
-            level=level, name=self.get_name(), message=state, hardware_id='j2n6s300',
-            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        self.status_publisher.publish(
+            DiagnosticStatus(
+                level=level,
+                name=self.get_name(),
+                message=state,
+                hardware_id='j2n6s300',
+                values=[KeyValue(key=k, value=v) for k, v in values.items()],
+            )
+        )
 
 
 def main(args=None) -> int:
-    """Run the node until Ctrl-C or shutdown; a bad workcell or URDF: one line on stderr, exit code 1."""
+    """Run the node until Ctrl-C; a bad workcell or URDF: one line on stderr, exit code 1."""
     return run_node(FetchPlannerNode, (WorkcellError, KinematicsError), NODE_NAME, args)
 
 

@@ -6,6 +6,8 @@ rejected, with the rejection counters), offers the reset service, and
 records each session as a rosbag2 bag when ``record_dir`` is set. ``Assistant`` is the node
 without ROS: it checks each input, feeds one OnlineSession per person and counts rejections.
 """
+from __future__ import annotations
+
 import json
 import sys
 import time

@@ -2,6 +2,8 @@
 
 Plain Python (no rclpy), so that bringup, the demo, the benchmarks and the tests share it.
 """
+from __future__ import annotations
+
 import os
 import signal
 import subprocess

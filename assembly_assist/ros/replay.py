@@ -7,6 +7,8 @@ recorded predictions), so that a live infer_node answers. Bags of infer_node (MC
 short by a crash) and of ``ros2 bag record`` (MCAP or sqlite3) are accepted; BAG may also be a
 folder of bags, played one after the other (the timing restarts with each bag).
 """
+from __future__ import annotations
+
 import importlib
 import sys
 import time

@@ -1,9 +1,10 @@
-"""sim_arm_node: a simulated j2n6s300 that follows JointTrajectory messages and publishes /joint_states.
+"""sim_arm_node: a simulated j2n6s300 following JointTrajectory messages, publishing /joint_states.
 
 The arm starts at the workcell's home. A trajectory starts on receipt and is followed by linear
 interpolation in time between its points; after its last point the arm holds still. A new
 trajectory replaces the one in progress. Malformed trajectories are logged and ignored.
 """
+
 from __future__ import annotations
 
 import sys
@@ -20,10 +21,12 @@ from assembly_assist.ros.node_util import Parameter, declare_parameters, qos_pro
 
 NODE_NAME = 'sim_arm_node'
 PARAMETERS = {
-    'workcell': Parameter('', 'path of the workcell YAML (for home); empty: the bundled '
-                              'config/workcell.yaml'),
-    'joint_states_topic': Parameter(FETCH_TOPICS['joint_states_topic'],
-                                    'JointState out (sensor data QoS)'),
+    'workcell': Parameter(
+        '', 'path of the workcell YAML (for home); empty: the bundled config/workcell.yaml'
+    ),
+    'joint_states_topic': Parameter(
+        FETCH_TOPICS['joint_states_topic'], 'JointState out (sensor data QoS)'
+    ),
     'trajectory_topic': Parameter(FETCH_TOPICS['trajectory_topic'], 'JointTrajectory in'),
     'publish_rate': Parameter(100.0, 'Hz of the joint state publisher', low=1.0, high=1000.0),
 }
@@ -44,11 +47,15 @@ def parse_trajectory(message: JointTrajectory, start: np.ndarray) -> tuple:
     times, positions, velocities = [], [], []
     for i, point in enumerate(message.points):
         if len(point.positions) != len(names) or len(point.velocities) not in (0, len(names)):
-            raise ValueError(f'point {i} has {len(point.positions)} positions and {len(point.velocities)} '
-                             f'velocities for {len(names)} joints')
+            raise ValueError(
+                f'point {i} has {len(point.positions)} positions and {len(point.velocities)} '
+                f'velocities for {len(names)} joints'
+            )
         times.append(point.time_from_start.sec + 1e-9 * point.time_from_start.nanosec)
         positions.append([point.positions[j] for j in order])
-        velocities.append([point.velocities[j] for j in order] if len(point.velocities) else [0.0] * len(names))
+        velocities.append(
+            [point.velocities[j] for j in order] if len(point.velocities) else [0.0] * len(names)
+        )
     times, positions, velocities = np.array(times), np.array(positions), np.array(velocities)
     if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(velocities))):
         raise ValueError('the trajectory contains NaN or infinite values')
@@ -68,7 +75,9 @@ def state_at(times: np.ndarray, positions: np.ndarray, velocities: np.ndarray, t
     k = int(np.clip(np.searchsorted(times, t, side='right') - 1, 0, len(times) - 2))
     w = (t - times[k]) / (times[k + 1] - times[k])
     w = min(max(w, 0.0), 1.0)
-    return (1 - w) * positions[k] + w * positions[k + 1], (1 - w) * velocities[k] + w * velocities[k + 1]
+    return (1 - w) * positions[k] + w * positions[k + 1], (1 - w) * velocities[k] + w * velocities[
+        k + 1
+    ]
 
 
 class SimArmNode(Node):
@@ -79,13 +88,17 @@ class SimArmNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         value = declare_parameters(self, PARAMETERS)
         if not value['publish_rate'] > 0.0:
-            raise WorkcellError(f"publish_rate must be positive, got {value['publish_rate']}")
+            raise WorkcellError(f'publish_rate must be positive, got {value["publish_rate"]}')
         self.positions = np.array(load_workcell(value['workcell'] or None).home)
         self.velocities = np.zeros(len(JOINT_NAMES))
         self.active = None  # (times, positions, velocities, start time)
         reliable = qos_profile(QOS['trajectory_topic'])
-        self.publisher = self.create_publisher(JointState, value['joint_states_topic'], qos_profile(QOS['joint_states_topic']))
-        self.create_subscription(JointTrajectory, value['trajectory_topic'], self.on_trajectory, reliable)
+        self.publisher = self.create_publisher(
+            JointState, value['joint_states_topic'], qos_profile(QOS['joint_states_topic'])
+        )
+        self.create_subscription(
+            JointTrajectory, value['trajectory_topic'], self.on_trajectory, reliable
+        )
         self.create_timer(1.0 / value['publish_rate'], self.step)
 
     def on_trajectory(self, message: JointTrajectory) -> None:
@@ -106,8 +119,11 @@ class SimArmNode(Node):
             self.positions, self.velocities = state_at(times, positions, velocities, t)
             if t >= times[-1]:
                 self.active = None
-        message = JointState(name=list(JOINT_NAMES), position=self.positions.tolist(),
-                             velocity=self.velocities.tolist())
+        message = JointState(
+            name=list(JOINT_NAMES),
+            position=self.positions.tolist(),
+            velocity=self.velocities.tolist(),
+        )
         message.header.stamp = self.get_clock().now().to_msg()
         self.publisher.publish(message)
 

@@ -9,7 +9,7 @@ from assembly_assist.method.demonstration import check_demonstration
 from assembly_assist.method.evaluation import evaluate
 from assembly_assist.method.model import person_of, train
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BOOKCASE = load_task(ROOT / 'config/tasks/bookcase.yaml')
 EVENT = {'C': ('connector',), 'F': ('long_board', 'short_board'), 'S': ('shelf',)}
 

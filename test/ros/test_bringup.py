@@ -1,4 +1,5 @@
 """assist_bringup starts the nodes, passes parameters on and stops them all; the demo runs."""
+
 import os
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -9,9 +10,9 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from conftest import launcher, node_env  # noqa: E402
-
 from assembly_assist.ros.processes import start_process, stop_process  # noqa: E402
+
+from ros_helpers import launcher, node_env  # noqa: E402
 
 DOMAIN_ID = 74
 
@@ -23,13 +24,25 @@ def started_pids(log):
 def test_bringup_passes_parameters_and_stops_every_node(probe, model_path, tmp_path):
     log_path = tmp_path / 'bringup.log'
     with log_path.open('w') as log:
-        proc = start_process([str(launcher('assist_bringup')), '--sim-arm', '--model',
-                              str(model_path), '-p', 'confidence_threshold:=0.99',
-                              '--ros-args', '--log-level', 'info'],
-                             env=node_env(DOMAIN_ID), stdout=log, stderr=log)
+        proc = start_process(
+            [
+                str(launcher('assist_bringup')),
+                '--sim-arm',
+                '--model',
+                str(model_path),
+                '-p',
+                'confidence_threshold:=0.99',
+                '--ros-args',
+                '--log-level',
+                'info',
+            ],
+            env=node_env(DOMAIN_ID),
+            stdout=log,
+            stderr=log,
+        )
         try:
             assert probe.spin_until(lambda: probe.predictions, 30), log_path.read_text()
-            assert probe.predictions == ['']         # the -p threshold reached infer_node
+            assert probe.predictions == ['']  # the -p threshold reached infer_node
             proc.send_signal(signal.SIGTERM)
             assert proc.wait(30) == 0
         finally:
@@ -44,19 +57,37 @@ def test_bringup_passes_parameters_and_stops_every_node(probe, model_path, tmp_p
 
 
 def test_bringup_stops_when_a_node_cannot_start(tmp_path):
-    result = subprocess.run([str(launcher('assist_bringup')), '--model',
-                             str(tmp_path / 'missing.json')], env=node_env(DOMAIN_ID),
-                            capture_output=True, text=True, timeout=60, start_new_session=True)
+    result = subprocess.run(
+        [str(launcher('assist_bringup')), '--model', str(tmp_path / 'missing.json')],
+        env=node_env(DOMAIN_ID),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        start_new_session=True,
+    )
     assert result.returncode != 0
     assert 'infer_node: ' in result.stderr and 'infer_node exited with code 1' in result.stderr
-    assert all(not Path(f'/proc/{pid}').exists()
-               for pid in started_pids(result.stderr).values())
+    assert all(not Path(f'/proc/{pid}').exists() for pid in started_pids(result.stderr).values())
 
 
 def test_demo_runs_end_to_end(tmp_path):
-    result = subprocess.run([sys.executable, '-m', 'assembly_assist.cli.main', 'demo', '--rate', '20',
-                             '--work-dir', str(tmp_path)], env=node_env(DOMAIN_ID),
-                            capture_output=True, text=True, timeout=120, start_new_session=True)
+    result = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'assembly_assist.cli.main',
+            'demo',
+            '--rate',
+            '20',
+            '--work-dir',
+            str(tmp_path),
+        ],
+        env=node_env(DOMAIN_ID),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        start_new_session=True,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     lines = [line for line in result.stdout.splitlines() if line.strip().startswith('t=')]
     assert len(lines) == 12

@@ -1,4 +1,5 @@
 """Ruckig segments, 100 Hz sampling, concatenation and limit validation."""
+
 import dataclasses
 
 import numpy as np
@@ -18,9 +19,13 @@ from assembly_assist.planner.trajectory import (
 
 PERIOD = 0.01
 NAMES = tuple(f'j{i}' for i in range(1, 7))
-LIMITS = Limits(lower=np.full(6, -10.0), upper=np.full(6, 10.0),
-                velocity=np.array([0.35] * 3 + [0.45] * 3), acceleration=np.array([0.8] * 3 + [1.2] * 3),
-                jerk=np.array([4.0] * 3 + [6.0] * 3))
+LIMITS = Limits(
+    lower=np.full(6, -10.0),
+    upper=np.full(6, 10.0),
+    velocity=np.array([0.35] * 3 + [0.45] * 3),
+    acceleration=np.array([0.8] * 3 + [1.2] * 3),
+    jerk=np.array([4.0] * 3 + [6.0] * 3),
+)
 joints = st.lists(st.floats(-6.0, 6.0), min_size=6, max_size=6).map(np.array)
 
 
@@ -46,13 +51,17 @@ def test_segment_is_rest_to_rest_with_whole_periods(start, goal):
     if round(steps):
         positions, velocities, accelerations = sample_segment(segment, PERIOD)
         assert np.allclose(positions[-1], goal, atol=1e-9)
-        assert np.allclose(velocities[-1], 0.0, atol=1e-9) and np.allclose(accelerations[-1], 0.0, atol=1e-9)
+        assert np.allclose(velocities[-1], 0.0, atol=1e-9) and np.allclose(
+            accelerations[-1], 0.0, atol=1e-9
+        )
 
 
 @settings(max_examples=40, deadline=None)
 @given(start=joints, goals=st.lists(joints, min_size=1, max_size=4))
 def test_chained_goals_are_uniform_valid_and_reach_every_goal(start, goals):
-    trajectory = chain_goals(start, [Goal(f'g{i}', g) for i, g in enumerate(goals)], LIMITS, PERIOD, NAMES)
+    trajectory = chain_goals(
+        start, [Goal(f'g{i}', g) for i, g in enumerate(goals)], LIMITS, PERIOD, NAMES
+    )
     check_limits(trajectory, LIMITS)
     assert np.allclose(np.diff(trajectory.times), PERIOD)
     assert trajectory.times[0] == 0.0 and np.allclose(trajectory.positions[0], start)
@@ -64,26 +73,34 @@ def test_chained_goals_are_uniform_valid_and_reach_every_goal(start, goals):
 
 def test_segment_joints_are_not_duplicated_and_dwell_holds():
     start = np.zeros(6)
-    goals = [Goal('a', np.full(6, 0.5)), Goal('b', np.full(6, -0.5), dwell=0.3), Goal('c', np.full(6, 0.2))]
+    goals = [
+        Goal('a', np.full(6, 0.5)),
+        Goal('b', np.full(6, -0.5), dwell=0.3),
+        Goal('c', np.full(6, 0.2)),
+    ]
     trajectory = chain_goals(start, goals, LIMITS, PERIOD, NAMES)
     steps = np.abs(np.diff(trajectory.positions, axis=0)).max(axis=1)
     b = trajectory.waypoint('b').index
     held = np.zeros(len(steps), dtype=bool)
-    held[b:b + 30] = True
+    held[b : b + 30] = True
     assert np.all(steps[~held] > 0.0), 'a sample repeats at a segment joint'
     assert np.all(steps[held] == 0.0) and trajectory.waypoint('c').index > b + 30
 
 
 def test_a_goal_equal_to_the_current_state_adds_no_sample():
     start = np.full(6, 0.3)
-    trajectory = chain_goals(start, [Goal('same', start.copy()), Goal('away', np.zeros(6))], LIMITS, PERIOD, NAMES)
+    trajectory = chain_goals(
+        start, [Goal('same', start.copy()), Goal('away', np.zeros(6))], LIMITS, PERIOD, NAMES
+    )
     assert trajectory.waypoint('same').index == 0
     assert len(np.unique(trajectory.times)) == len(trajectory.times)
 
 
 @pytest.fixture()
 def trajectory():
-    return chain_goals(np.zeros(6), [Goal('a', np.array([1.0, -0.5, 0.3, 2.0, -1.0, 0.2]))], LIMITS, PERIOD, NAMES)
+    return chain_goals(
+        np.zeros(6), [Goal('a', np.array([1.0, -0.5, 0.3, 2.0, -1.0, 0.2]))], LIMITS, PERIOD, NAMES
+    )
 
 
 def test_time_optimal_segment_touches_a_limit(trajectory):
@@ -92,14 +109,25 @@ def test_time_optimal_segment_touches_a_limit(trajectory):
     assert max(velocity.max(), acceleration.max()) == pytest.approx(1.0, abs=1e-6)
 
 
-@pytest.mark.parametrize('field, change, label', [
-    ('velocities', lambda a: a * 1.5, 'velocity'),
-    ('accelerations', lambda a: a * 1.5, 'acceleration'),
-    ('positions', lambda a: a + 9.5, 'position'),
-    ('accelerations', lambda a: a + np.where(np.arange(len(a))[:, None] == len(a) // 2, 0.1, 0.0), 'jerk'),
-    ('positions', lambda a: np.where(np.arange(len(a))[:, None] == 10, np.nan, a), 'non-finite position'),
-    ('times', lambda t: np.where(np.arange(len(t)) == 5, t[4], t), 'strictly increasing'),
-])
+@pytest.mark.parametrize(
+    'field, change, label',
+    [
+        ('velocities', lambda a: a * 1.5, 'velocity'),
+        ('accelerations', lambda a: a * 1.5, 'acceleration'),
+        ('positions', lambda a: a + 9.5, 'position'),
+        (
+            'accelerations',
+            lambda a: a + np.where(np.arange(len(a))[:, None] == len(a) // 2, 0.1, 0.0),
+            'jerk',
+        ),
+        (
+            'positions',
+            lambda a: np.where(np.arange(len(a))[:, None] == 10, np.nan, a),
+            'non-finite position',
+        ),
+        ('times', lambda t: np.where(np.arange(len(t)) == 5, t[4], t), 'strictly increasing'),
+    ],
+)
 def test_check_limits_catches_each_violation(trajectory, field, change, label):
     check_limits(trajectory, LIMITS)
     broken = dataclasses.replace(trajectory, **{field: change(getattr(trajectory, field))})

@@ -60,9 +60,9 @@ def test_assumed_steps_follow_the_recorded_choice(tmp_path, task):
 
 
 def test_inputs_the_node_rejects_are_skipped_and_sessions_split():
-    from conftest import TASK
-
     from assembly_assist.io.task_file import load_task
+
+    from helpers import TASK
     task = load_task(TASK)
     messages = [('prediction_topic', 'NOOP'),
                 ('secondary_action_topic', 'lr_left'), ('primary_action_topic', 'cl'),

@@ -7,7 +7,9 @@ import subprocess  # noqa: E402
 
 import pytest  # noqa: E402
 import yaml  # noqa: E402
-from conftest import ROOT, launcher, node_env  # noqa: E402
+
+from helpers import ROOT
+from ros_helpers import launcher, node_env  # noqa: E402
 
 DOMAIN_ID = 73
 

@@ -1,4 +1,7 @@
-"""Kinematics of the bundled j2n6s300 URDF: agreement with the driver's DH model, turns, limits, IK."""
+"""Kinematics of the bundled j2n6s300 URDF: agreement with the driver's DH model, turns, limits,
+IK.
+"""
+
 import math
 
 import numpy as np
@@ -12,8 +15,12 @@ from assembly_assist.planner.kinematics import IKError, IKSettings, KinematicsEr
 
 URDF = bundled_path('models/j2n6s300.urdf')
 HOME = np.array([4.8047, 2.9248, 1.0020, 4.2032, 1.4458, 1.3233])
-SETTINGS = IKSettings(position_tolerance=1e-4, rotation_tolerance=math.radians(0.05), iterations=40,
-                      singularity_margin=math.radians(10.0))
+SETTINGS = IKSettings(
+    position_tolerance=1e-4,
+    rotation_tolerance=math.radians(0.05),
+    iterations=40,
+    singularity_margin=math.radians(10.0),
+)
 
 
 @pytest.fixture(scope='module')
@@ -29,14 +36,25 @@ def driver_dh_tool(q):
     a = [0.0, d2, 0.0, 0.0, 0.0, 0.0]
     d = [d1, 0.0, e2, -(d3 + ratio * d4), -(ratio * d4 + ratio * d5), -(ratio * d5 + d6)]
     alpha = [math.pi / 2, math.pi, math.pi / 2, 2 * half, 2 * half, math.pi]
-    theta = [-q[0], q[1] - math.pi / 2, q[2] + math.pi / 2, q[3], q[4] - math.pi, q[5] + math.pi / 2]
+    theta = [
+        -q[0],
+        q[1] - math.pi / 2,
+        q[2] + math.pi / 2,
+        q[3],
+        q[4] - math.pi,
+        q[5] + math.pi / 2,
+    ]
     tool = np.eye(4)
     for ai, di, al, th in zip(a, d, alpha, theta):
         ct, st_, ca, sa = math.cos(th), math.sin(th), math.cos(al), math.sin(al)
-        tool = tool @ np.array([[ct, -st_ * ca, st_ * sa, ai * ct],
-                                [st_, ct * ca, -ct * sa, ai * st_],
-                                [0.0, sa, ca, di],
-                                [0.0, 0.0, 0.0, 1.0]])
+        tool = tool @ np.array(
+            [
+                [ct, -st_ * ca, st_ * sa, ai * ct],
+                [st_, ct * ca, -ct * sa, ai * st_],
+                [0.0, sa, ca, di],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
     return tool
 
 
@@ -46,7 +64,9 @@ def test_urdf_matches_driver_dh_on_random_configurations(arm):
     urdf = kinematics.forward(arm, q)
     dh = np.array([driver_dh_tool(row) for row in q])
     position, rotation = kinematics.pose_errors(urdf, dh)
-    assert position.max() < 1e-4, f'URDF and DH tool positions differ by {position.max() * 1e3:.3f} mm'
+    assert position.max() < 1e-4, (
+        f'URDF and DH tool positions differ by {position.max() * 1e3:.3f} mm'
+    )
     assert rotation.max() < math.radians(0.05)
 
 
@@ -66,10 +86,15 @@ def test_joint_limits_keep_continuous_joints_multi_turn(arm):
 
 def test_continuous_joints_in_the_urdf_are_refused(tmp_path):
     text = URDF.read_text().replace(
-        '<joint name="j2n6s300_joint_1" type="revolute">', '<joint name="j2n6s300_joint_1" type="continuous">')
+        '<joint name="j2n6s300_joint_1" type="revolute">',
+        '<joint name="j2n6s300_joint_1" type="continuous">',
+    )
     # as in kinova-ros: a limit tag with effort and velocity only, read as the range (0, 0)
-    text = text.replace('<limit lower="-12.566370614359172" upper="12.566370614359172" effort="40" '
-                        'velocity="0.628"/>', '<limit effort="40" velocity="0.628"/>')
+    text = text.replace(
+        '<limit lower="-12.566370614359172" upper="12.566370614359172" effort="40" '
+        'velocity="0.628"/>',
+        '<limit effort="40" velocity="0.628"/>',
+    )
     path = tmp_path / 'continuous.urdf'
     path.write_text(text)
     with pytest.raises(KinematicsError, match='continuous'):
@@ -88,8 +113,10 @@ def test_forward_keeps_batch_shape(arm):
 
 
 @settings(max_examples=200, deadline=None)
-@given(q=st.lists(st.floats(-40, 40), min_size=6, max_size=6),
-       reference=st.lists(st.floats(0.9, 5.4), min_size=6, max_size=6))
+@given(
+    q=st.lists(st.floats(-40, 40), min_size=6, max_size=6),
+    reference=st.lists(st.floats(0.9, 5.4), min_size=6, max_size=6),
+)
 def test_shift_turns_moves_by_whole_turns_next_to_the_reference(q, reference):
     lower = np.array([-4 * math.pi, 0.82, 0.33, -4 * math.pi, -4 * math.pi, -4 * math.pi])
     upper = -lower
@@ -106,16 +133,25 @@ def test_shift_turns_prefers_a_shift_inside_the_limits():
     lower, upper = np.array([-4 * math.pi]), np.array([4 * math.pi])
     reference = np.array([12.5])
     q = np.array([13.0 - kinematics.TWO_PI])  # nearest turn (13.0) is beyond the upper limit
-    assert kinematics.shift_turns(q, reference, lower, upper)[0] == pytest.approx(13.0 - kinematics.TWO_PI)
+    assert kinematics.shift_turns(q, reference, lower, upper)[0] == pytest.approx(
+        13.0 - kinematics.TWO_PI
+    )
     limited_low, limited_high = np.array([0.82]), np.array([5.46])
-    assert kinematics.shift_turns(np.array([1.0 + kinematics.TWO_PI]), np.array([5.4]), limited_low,
-                                  limited_high)[0] == pytest.approx(1.0)
+    assert kinematics.shift_turns(
+        np.array([1.0 + kinematics.TWO_PI]), np.array([5.4]), limited_low, limited_high
+    )[0] == pytest.approx(1.0)
 
 
 def test_near_singular_flags_straight_elbow_and_folded_wrist():
     margin = math.radians(10)
     assert not kinematics.near_singular(HOME, margin)
-    for joint, angle in ((2, math.pi), (2, 3 * math.pi + 0.1), (4, math.pi), (4, 2 * math.pi), (4, -0.05)):
+    for joint, angle in (
+        (2, math.pi),
+        (2, 3 * math.pi + 0.1),
+        (4, math.pi),
+        (4, 2 * math.pi),
+        (4, -0.05),
+    ):
         q = HOME.copy()
         q[joint] = angle
         assert kinematics.near_singular(q, margin), (joint, angle)
@@ -138,7 +174,9 @@ def test_ik_reaches_random_poses_with_little_motion(arm):
         assert index == 0
         assert position <= 1e-4 and rotation <= math.radians(0.05)
         assert kinematics.within_limits(arm, solution)
-        assert np.linalg.norm(solution - reference) < 1.5  # next to the (turned) seed, not a turn away
+        assert (
+            np.linalg.norm(solution - reference) < 1.5
+        )  # next to the (turned) seed, not a turn away
 
 
 def test_ik_picks_the_tool_rotation_needing_least_motion(arm):

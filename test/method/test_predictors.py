@@ -14,7 +14,7 @@ from assembly_assist.method.predictors import METHODS, Predictor
 from assembly_assist.method.session import OnlineSession, SessionError
 from assembly_assist.method.task import Task
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 TOY = Task('toy', ('a', 'b', 'c'), ('p1', 'p2', 'p3', 'p4', 'p5', 'p6'),
            {'fa': 'a', 'fb': 'b', 'fc': 'c'})
 X1 = 'fa p1 p2 fb p3 p4 fc p5 p6'          # events a, b, c

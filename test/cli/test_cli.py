@@ -4,7 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SHELF = ['--task', str(ROOT / 'config/tasks/shelf_game.yaml'),
          '--demos', str(ROOT / 'data/shelf_game/shelf_game_demonstrations.csv')]
 

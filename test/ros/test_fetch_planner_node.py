@@ -3,6 +3,7 @@
 The domain id depends on the process id, so that two runs of this module at the same time
 (e.g. a full test run and a single-module run) do not hear each other.
 """
+
 import os
 
 DOMAIN_ID = 60 + 2 * (os.getpid() % 5)
@@ -40,8 +41,12 @@ from assembly_assist.planner.workcell import load_workcell  # noqa: E402
 from assembly_assist.ros.fetch_planner_node import FetchPlannerNode  # noqa: E402
 from assembly_assist.ros.sim_arm_node import SimArmNode, parse_trajectory  # noqa: E402
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 def wait_for(predicate, timeout, what):
@@ -59,22 +64,33 @@ class Probe:
 
     def __init__(self, context):
         self.node = rclpy.create_node('fetch_ros_probe', context=context)
-        self.prediction = self.node.create_publisher(String, '/assembly/predicted_secondary_action', LATCHED)
+        self.prediction = self.node.create_publisher(
+            String, '/assembly/predicted_secondary_action', LATCHED
+        )
         self.request = self.node.create_publisher(String, '/assembly/fetch_request', RELIABLE)
         self.raw_trajectory = self.node.create_publisher(
-            JointTrajectory, '/joint_trajectory_controller/joint_trajectory', RELIABLE)
+            JointTrajectory, '/joint_trajectory_controller/joint_trajectory', RELIABLE
+        )
         self.trajectories, self.statuses, self.joint_states = [], [], []
         self.lock = threading.Lock()
-        self.node.create_subscription(JointTrajectory, '/joint_trajectory_controller/joint_trajectory',
-                                      self._keep(self.trajectories), RELIABLE)
-        self.node.create_subscription(DiagnosticStatus, '/assembly/fetch_status', self._keep(self.statuses), RELIABLE)
-        self.node.create_subscription(JointState, '/joint_states', self._keep(self.joint_states),
-                                      qos_profile_sensor_data)
+        self.node.create_subscription(
+            JointTrajectory,
+            '/joint_trajectory_controller/joint_trajectory',
+            self._keep(self.trajectories),
+            RELIABLE,
+        )
+        self.node.create_subscription(
+            DiagnosticStatus, '/assembly/fetch_status', self._keep(self.statuses), RELIABLE
+        )
+        self.node.create_subscription(
+            JointState, '/joint_states', self._keep(self.joint_states), qos_profile_sensor_data
+        )
 
     def _keep(self, store):
         def callback(message):
             with self.lock:
                 store.append(message)
+
         return callback
 
     def status(self, message, part):
@@ -93,10 +109,15 @@ class Probe:
 
 @pytest.fixture(scope='module')
 def fast_workcell(tmp_path_factory):
-    """The bundled workcell with limits near the hardware maxima and short waits, to keep the test short."""
+    """The bundled workcell with limits near the hardware maxima and short waits, to keep the test
+    short.
+    """
     data = yaml.safe_load(bundled_path('config/workcell.yaml').read_text())
-    data['limits'] = {'velocity': [0.6] * 3 + [0.8] * 3, 'acceleration': [2.5] * 3 + [3.5] * 3,
-                      'jerk': [15.0] * 3 + [20.0] * 3}
+    data['limits'] = {
+        'velocity': [0.6] * 3 + [0.8] * 3,
+        'acceleration': [2.5] * 3 + [3.5] * 3,
+        'jerk': [15.0] * 3 + [20.0] * 3,
+    }
     data['grasp_dwell'] = 0.1
     data['handover']['dwell'] = 0.2
     path = tmp_path_factory.mktemp('fetch_ros') / 'workcell.yaml'
@@ -106,7 +127,9 @@ def fast_workcell(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def ros(fast_workcell):
-    """Planner, simulated arm and probe nodes spinning in a MultiThreadedExecutor on a private context."""
+    """Planner, simulated arm and probe nodes spinning in a MultiThreadedExecutor on a private
+    context.
+    """
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=DOMAIN_ID)
     executor = MultiThreadedExecutor(num_threads=4, context=context)
@@ -123,9 +146,12 @@ def ros(fast_workcell):
         thread = threading.Thread(target=executor.spin, daemon=True)
         thread.start()
         wait_for(lambda: probe.latest_joints() is not None, 20, 'joint states from sim_arm_node')
-        wait_for(lambda: probe.node.count_subscribers('/assembly/fetch_request') >= 1
-                 and probe.node.count_subscribers('/joint_trajectory_controller/joint_trajectory') >= 2,
-                 20, 'discovery of the planner and arm subscriptions')
+        wait_for(
+            lambda: probe.node.count_subscribers('/assembly/fetch_request') >= 1
+            and probe.node.count_subscribers('/joint_trajectory_controller/joint_trajectory') >= 2,
+            20,
+            'discovery of the planner and arm subscriptions',
+        )
         yield probe, load_workcell(fast_workcell)
     finally:
         # rclpy's Executor.shutdown does not wait for callbacks already handed to the thread pool:
@@ -142,19 +168,23 @@ def ros(fast_workcell):
 
 
 def point(positions, seconds):
-    return JointTrajectoryPoint(positions=positions, velocities=[0.0] * len(positions),
-                                time_from_start=rclpy.duration.Duration(seconds=seconds).to_msg())
+    return JointTrajectoryPoint(
+        positions=positions,
+        velocities=[0.0] * len(positions),
+        time_from_start=rclpy.duration.Duration(seconds=seconds).to_msg(),
+    )
 
 
 def test_a_new_prediction_replaces_waiting_predicted_fetches_but_not_requests():
     from assembly_assist.planner.fetch_queue import PREDICTED, REQUESTED, queue_fetches
+
     queue, dropped = queue_fetches([], ['long_column', 'short_column'], PREDICTED, True)
     queue, dropped = queue_fetches(queue, ['shelf'], REQUESTED, True)
     assert dropped == [] and [p for p, _ in queue] == ['long_column', 'short_column', 'shelf']
     queue, dropped = queue_fetches(queue, ['long_column'], PREDICTED, True)
     assert dropped == ['long_column', 'short_column']
     assert queue == [('shelf', REQUESTED), ('long_column', PREDICTED)]
-    queue, dropped = queue_fetches(queue, [], PREDICTED, True)       # NOOP: nothing next
+    queue, dropped = queue_fetches(queue, [], PREDICTED, True)  # NOOP: nothing next
     assert queue == [('shelf', REQUESTED)] and dropped == ['long_column']
     kept, dropped = queue_fetches([('shelf', PREDICTED)], ['shelf'], PREDICTED, False)
     assert kept == [('shelf', PREDICTED), ('shelf', PREDICTED)] and dropped == []
@@ -162,25 +192,36 @@ def test_a_new_prediction_replaces_waiting_predicted_fetches_but_not_requests():
 
 def test_parse_trajectory_rejects_malformed_messages():
     start = np.zeros(6)
-    wrong = JointTrajectory(joint_names=[f'joint_{i}' for i in range(6)], points=[point([0.0] * 6, 1.0)])
+    wrong = JointTrajectory(
+        joint_names=[f'joint_{i}' for i in range(6)], points=[point([0.0] * 6, 1.0)]
+    )
     with pytest.raises(ValueError, match='joint names'):
         parse_trajectory(wrong, start)
-    nan = JointTrajectory(joint_names=list(JOINT_NAMES), points=[point([float('nan')] + [0.0] * 5, 1.0)])
+    nan = JointTrajectory(
+        joint_names=list(JOINT_NAMES), points=[point([float('nan')] + [0.0] * 5, 1.0)]
+    )
     with pytest.raises(ValueError, match='NaN'):
         parse_trajectory(nan, start)
-    backwards = JointTrajectory(joint_names=list(JOINT_NAMES), points=[point([0.0] * 6, 1.0), point([0.0] * 6, 0.5)])
+    backwards = JointTrajectory(
+        joint_names=list(JOINT_NAMES), points=[point([0.0] * 6, 1.0), point([0.0] * 6, 0.5)]
+    )
     with pytest.raises(ValueError, match='strictly increasing'):
         parse_trajectory(backwards, start)
-    reordered = JointTrajectory(joint_names=list(reversed(JOINT_NAMES)), points=[point([6, 5, 4, 3, 2, 1.0], 1.0)])
+    reordered = JointTrajectory(
+        joint_names=list(reversed(JOINT_NAMES)), points=[point([6, 5, 4, 3, 2, 1.0], 1.0)]
+    )
     times, positions, _ = parse_trajectory(reordered, start)
     assert times.tolist() == [0.0, 1.0] and positions[1].tolist() == [1, 2, 3, 4, 5, 6]
 
 
 def test_sim_arm_ignores_malformed_trajectories(ros):
     probe, workcell = ros
-    probe.raw_trajectory.publish(JointTrajectory(joint_names=['a', 'b'], points=[point([1.0, 2.0], 0.5)]))
-    probe.raw_trajectory.publish(JointTrajectory(joint_names=list(JOINT_NAMES),
-                                                 points=[point([float('nan')] * 6, 0.5)]))
+    probe.raw_trajectory.publish(
+        JointTrajectory(joint_names=['a', 'b'], points=[point([1.0, 2.0], 0.5)])
+    )
+    probe.raw_trajectory.publish(
+        JointTrajectory(joint_names=list(JOINT_NAMES), points=[point([float('nan')] * 6, 0.5)])
+    )
     time.sleep(1.0)
     assert np.allclose(probe.latest_joints(), workcell.home)
     with probe.lock:
@@ -190,7 +231,9 @@ def test_sim_arm_ignores_malformed_trajectories(ros):
 def test_unknown_part_reports_failure_with_reason(ros):
     probe, _ = ros
     probe.request.publish(String(data='unicorn'))
-    wait_for(lambda: probe.status('failed', 'unicorn') is not None, 15, "a 'failed' status for unicorn")
+    wait_for(
+        lambda: probe.status('failed', 'unicorn') is not None, 15, "a 'failed' status for unicorn"
+    )
     status, values = probe.status('failed', 'unicorn')
     assert status.name == 'fetch_planner_node' and status.level == DiagnosticStatus.ERROR
     assert "unknown part 'unicorn'" in values['reason']
@@ -200,35 +243,71 @@ def test_predicted_shelf_is_fetched_and_executed(ros):
     probe, workcell = ros
     arm = kinematics.load_arm(str(bundled_path('models/j2n6s300.urdf')))
     probe.prediction.publish(String(data='shelf'))
-    wait_for(lambda: probe.status('executing', 'shelf') is not None, 60, "an 'executing' status for shelf")
+    wait_for(
+        lambda: probe.status('executing', 'shelf') is not None,
+        60,
+        "an 'executing' status for shelf",
+    )
     _, values = probe.status('executing', 'shelf')
     duration = float(values['duration'])
-    wait_for(lambda: probe.status('done', 'shelf') is not None, duration + 15, "a 'done' status for shelf")
+    wait_for(
+        lambda: probe.status('done', 'shelf') is not None,
+        duration + 15,
+        "a 'done' status for shelf",
+    )
     with probe.lock:
         trajectory = probe.trajectories[-1]
     assert list(trajectory.joint_names) == list(JOINT_NAMES)
-    times = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in trajectory.points])
+    times = np.array(
+        [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in trajectory.points]
+    )
     assert np.all(np.diff(times) > 0) and times[-1] == pytest.approx(duration, abs=1e-3)
-    assert all(len(p.positions) == len(p.velocities) == len(p.accelerations) == 6 for p in trajectory.points)
+    assert all(
+        len(p.positions) == len(p.velocities) == len(p.accelerations) == 6
+        for p in trajectory.points
+    )
     positions = np.array([p.positions for p in trajectory.points])
     tools = kinematics.forward(arm, positions)
     position, rotation = kinematics.pose_errors(tools, workcell.handover.pose)
     nearest = int(np.argmin(position))
-    assert position[nearest] <= 1e-3 and rotation[nearest] <= math.radians(1.0), 'never at the handover pose'
+    assert position[nearest] <= 1e-3 and rotation[nearest] <= math.radians(1.0), (
+        'never at the handover pose'
+    )
     final = positions[-1]
-    assert np.allclose(probe.latest_joints(), final, atol=1e-3), 'the simulated arm did not end at the final point'
-    end_error, _ = kinematics.pose_errors(kinematics.forward(arm, probe.latest_joints()), kinematics.forward(arm, final))
+    assert np.allclose(probe.latest_joints(), final, atol=1e-3), (
+        'the simulated arm did not end at the final point'
+    )
+    end_error, _ = kinematics.pose_errors(
+        kinematics.forward(arm, probe.latest_joints()), kinematics.forward(arm, final)
+    )
     assert end_error <= 1e-3
-    statuses = [s.message for s in probe.statuses if {kv.key: kv.value for kv in s.values}.get('part') == 'shelf']
+    statuses = [
+        s.message
+        for s in probe.statuses
+        if {kv.key: kv.value for kv in s.values}.get('part') == 'shelf'
+    ]
     assert statuses == ['planned', 'executing', 'done']
 
 
 def test_bad_workcell_exits_with_one_line_and_no_traceback(tmp_path):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID + 1), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env = dict(
+        os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID + 1), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'
+    )
     process = subprocess.Popen(
-        [sys.executable, '-m', 'assembly_assist.ros.fetch_planner_node', '--ros-args',
-         '-p', f'workcell:={tmp_path / "missing.yaml"}'],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+        [
+            sys.executable,
+            '-m',
+            'assembly_assist.ros.fetch_planner_node',
+            '--ros-args',
+            '-p',
+            f'workcell:={tmp_path / "missing.yaml"}',
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
     try:
         _, stderr = process.communicate(timeout=60)
     finally:

@@ -10,7 +10,6 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 import pytest  # noqa: E402
-from conftest import ROOT, node_env, offline_texts  # noqa: E402
 from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
@@ -18,6 +17,9 @@ from assembly_assist.interfaces import TOPICS  # noqa: E402
 from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
 from assembly_assist.io.session_bags import read_session_bags  # noqa: E402
 from assembly_assist.method.session import OnlineSession  # noqa: E402
+
+from helpers import ROOT, offline_texts
+from ros_helpers import node_env  # noqa: E402
 
 DOMAIN_ID = 71
 
@@ -174,7 +176,7 @@ def test_a_bad_model_stops_the_node_with_one_line(kind, model_path, tmp_path):
         path.write_text(json.dumps(dict(data, format_version=999)))
     elif kind == 'task':
         path, extra = model_path, ['-p', 'task:=bookcase']
-    from conftest import launcher
+    from ros_helpers import launcher
     result = subprocess.run([str(launcher('infer_node')), '--ros-args', '-p', f'model:={path}',
                              *extra], env=node_env(DOMAIN_ID), capture_output=True, text=True,
                             timeout=60, start_new_session=True)

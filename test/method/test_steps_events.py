@@ -10,7 +10,7 @@ from assembly_assist.io.task_file import load_task
 from assembly_assist.method.steps import event_keys, event_labels, events, split_steps
 from assembly_assist.method.task import TaskError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SHELF_TASK = load_task(ROOT / 'config/tasks/shelf_game.yaml')
 SHELF_DATA = ROOT / 'data/shelf_game/shelf_game_demonstrations.csv'
 

@@ -8,7 +8,7 @@ from assembly_assist.io.task_file import load_task
 from assembly_assist.method.demonstration import DemoError
 from assembly_assist.method.task import TaskError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 TASK = load_task(ROOT / 'config/tasks/shelf_game.yaml')
 SHELF = ROOT / 'data/shelf_game/shelf_game_demonstrations.csv'
 
