@@ -18,7 +18,8 @@ from scipy import stats
 from tqdm import tqdm
 
 from assembly_assist.method.model import person_of, train
-from assembly_assist.method.predictors import Predictor
+from assembly_assist.method.predictors import make_predictor
+from assembly_assist.method.steps import StepSequence
 
 
 def _folds(demos):
@@ -46,14 +47,15 @@ def evaluate(task, demos, methods, trials=100, seed=0, options=None, progress=Tr
         people = [person_of(d.tokens, task, model.options['abstraction'],
                             model.options['events_from']) for d in held_out]
         for method in methods:
-            predictor = Predictor(model, method)
+            predictor = make_predictor(model, method)
             right = total = 0
             for trial in range(trials):
                 rng = random.Random(seed * 1_000_003 + fold * 1009 + trial)
                 for person in people:
                     for t in range(len(person.steps)):
-                        predicted = predictor.predict(person.steps[:t], person.part_steps[:t],
-                                                      person.primaries[:t], rng).step
+                        history = StepSequence(person.primaries[:t], person.steps[:t],
+                                               person.part_steps[:t])
+                        predicted = predictor.predict(history, rng).step
                         correct = predicted == person.steps[t]
                         right += correct
                         total += 1

@@ -210,8 +210,9 @@ class Predictor:
         if method == 'one-stage':
             self.one_stage = model.cache('one-stage', lambda: OneStageIndex(model))
 
-    def predict(self, steps, part_steps, primaries, rng):
-        """Predict s_{t+1} from the history's step sets and primary actions (t = len(steps))."""
+    def predict(self, history, rng):
+        """Predict s_{t+1} from the history (a StepSequence of t primary actions)."""
+        steps, part_steps, primaries = history.steps, history.part_steps, history.primaries
         t = len(steps)
         if t >= self.index.total_steps:
             return Prediction(None, t, self.method, confidence=1.0)
@@ -371,3 +372,8 @@ class OneStageIndex:
             posterior={str(c): p for c, p in posterior.items()},
             explained=explained,
         )
+
+
+def make_predictor(model, method='two-stage'):
+    """The predictor of ``method`` for ``model``."""
+    return Predictor(model, method)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import random
 
 from assembly_assist.method.predictors import Predictor
-from assembly_assist.method.steps import step_key
+from assembly_assist.method.steps import StepSequence, step_key
 from assembly_assist.method.task import NOOP, TaskError
 
 
@@ -65,7 +65,8 @@ class OnlineSession:
         return self.time_step >= len(self.task.primary_actions)
 
     def _predict(self):
-        return self.predictor.predict(self.steps, self.part_steps, self.primaries, self.rng)
+        history = StepSequence(tuple(self.primaries), tuple(self.steps), tuple(self.part_steps))
+        return self.predictor.predict(history, self.rng)
 
     def _misfit(self, token, wanted):
         if self.task.is_primary(token) or self.task.is_secondary(token):

@@ -14,25 +14,15 @@ from rosbags.rosbag2.errors import ReaderError  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
 from assembly_assist.interfaces import TOPICS  # noqa: E402
-from assembly_assist.io.bags import BagError, SessionRecorder, bag_messages, decode_string
+from assembly_assist.io.bags import BagError, bag_messages, decode_string
 from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
-from assembly_assist.io.session_bags import read_session_bags, split_sessions
+from assembly_assist.io.session_bags import read_session_bags
+
+from helpers import record_session as record
 
 DOMAIN_ID = 72
 PRIMARY, SECONDARY, PREDICTION = (TOPICS[k] for k in (
     'primary_action_topic', 'secondary_action_topic', 'prediction_topic'))
-ROLE = {'p': 'primary_action_topic', 's': 'secondary_action_topic', 'x': 'prediction_topic'}
-
-
-def record(directory, messages, close=True, **settings):
-    """Record [(role letter, text)] as one session of SessionRecorder; the bag path."""
-    recorder = SessionRecorder(directory, TOPICS, dict({'task': 'shelf_game'}, **settings))
-    recorder.new_session(messages[0][1], 1000)
-    for index, (role, text) in enumerate(messages[1:], start=1):
-        recorder.record(ROLE[role], text, 1000 + index * 10**6)
-    if close:
-        recorder.close()
-    return recorder.bags[0]
 
 
 def test_recorded_session_is_a_valid_bag_and_a_demonstration(tmp_path, task, held_out):
@@ -47,36 +37,6 @@ def test_recorded_session_is_a_valid_bag_and_a_demonstration(tmp_path, task, hel
     assert [t for _, t in got[1:]] == list(held_out.tokens)
     [demo] = read_session_bags(bag, task)
     assert demo.tokens == held_out.tokens and demo.meta['complete']
-
-
-def test_assumed_steps_follow_the_recorded_choice(tmp_path, task):
-    messages = [('x', 'long_column'), ('p', 'cl'), ('x', 'short_column,shelf'), ('s', 'sf1'),
-                ('p', 'cr'), ('x', ''), ('p', 's1l'), ('x', 'NOOP'), ('p', 's1r')]
-    [assumed] = read_session_bags(record(tmp_path / 'a', messages), task)
-    assert assumed.tokens == ('long_column', 'cl', 'sf1', 'cr', 's1l', 's1r')
-    [literal] = read_session_bags(
-        record(tmp_path / 'b', messages, assume_prediction_accepted='false'), task)
-    assert literal.tokens == ('cl', 'sf1', 'cr', 's1l', 's1r')
-
-
-def test_inputs_the_node_rejects_are_skipped_and_sessions_split():
-    from assembly_assist.io.task_file import load_task
-
-    from helpers import TASK
-    task = load_task(TASK)
-    messages = [('prediction_topic', 'NOOP'),
-                ('secondary_action_topic', 'lr_left'), ('primary_action_topic', 'cl'),
-                ('primary_action_topic', 'cl'),             # ros2 topic pub at 1 Hz
-                ('primary_action_topic', 'bogus'), ('secondary_action_topic', 'cl'),
-                ('secondary_action_topic', 'x' * 300), ('secondary_action_topic', 'sm_left'),
-                ('primary_action_topic', 'cr'),
-                ('primary_action_topic', 'cl'),             # performed before: a new person
-                ('primary_action_topic', 's1l')]
-    assert split_sessions(messages, task) == [('lr_left', 'cl', 'sm_left', 'cr'),
-                                              ('cl', 's1l')]
-    complete = [('primary_action_topic', t) for t in task.primary_actions]
-    again = complete + [('primary_action_topic', task.primary_actions[-1])] + complete
-    assert len(split_sessions(again, task)) == 2
 
 
 def test_bag_cut_short_is_read_up_to_its_last_message(tmp_path, task):

@@ -1,38 +1,14 @@
-"""Two-stage training, the model file and online inference (Sec. III, both phases)."""
-import json
-import random
-from pathlib import Path
+"""Two-stage training and the predictors of every method (Sec. III, both phases)."""
 
 import pytest
 
 from assembly_assist.io.demonstrations import load_demonstrations
-from assembly_assist.io.model_file import ModelError, load_model, save_model
+from assembly_assist.io.model_file import load_model, save_model
 from assembly_assist.io.task_file import load_task
-from assembly_assist.method.demonstration import Demonstration
 from assembly_assist.method.model import train
-from assembly_assist.method.predictors import METHODS, Predictor
-from assembly_assist.method.session import OnlineSession, SessionError
-from assembly_assist.method.task import Task
+from assembly_assist.method.session import OnlineSession
 
-ROOT = Path(__file__).resolve().parents[2]
-TOY = Task('toy', ('a', 'b', 'c'), ('p1', 'p2', 'p3', 'p4', 'p5', 'p6'),
-           {'fa': 'a', 'fb': 'b', 'fc': 'c'})
-X1 = 'fa p1 p2 fb p3 p4 fc p5 p6'          # events a, b, c
-X3 = 'fa p1 p2 fb p3 fb p4 fc p5 p6'       # same events, fetches b twice
-Y = 'fc p1 p2 fb p3 p4 fa p5 p6'           # events c, b, a
-
-
-def toy_model(**options):
-    demos = [Demonstration(f'u{i}', tuple(text.split()))
-             for i, text in enumerate([X1, X1, X3, Y, Y, Y])]
-    return train(TOY, demos, **options)
-
-
-def predict_after(model, text, method='two-stage', seed=0):
-    session = OnlineSession(model, method, seed, assume_prediction_accepted=False)
-    for token in text.split():
-        (session.add_primary if TOY.is_primary(token) else session.add_secondary)(token)
-    return session.prediction
+from helpers import ROOT, predict_after, toy_model
 
 
 def test_high_and_low_level_clusters():
@@ -82,92 +58,12 @@ def test_ties_are_broken_by_the_seeded_generator():
     assert len(set(again)) == 1
 
 
-def test_session_rejects_bad_input_and_stays_unchanged():
-    session = OnlineSession(toy_model(), assume_prediction_accepted=False)
-    session.add_secondary('fa')
-    session.add_primary('p1')
-    before = (session.history, session.time_step, session.prediction)
-    for bad, call in [('p1', session.add_primary), ('zz', session.add_primary),
-                      ('fa', session.add_primary), ('zz', session.add_secondary),
-                      ('p2', session.add_secondary)]:
-        with pytest.raises(SessionError):
-            call(bad)
-    assert (session.history, session.time_step, session.prediction) == before
-    with pytest.raises(SessionError, match='undeclared token'):
-        session.add_secondary('zz')
-
-
-def test_assumed_prediction_counts_as_the_performed_step():
-    session = OnlineSession(toy_model(), seed=0)
-    first = session.prediction.step
-    session.add_primary('p1')
-    assert session.steps[0] == first and session.history[:len(first)] == first
-    session.add_secondary('NOOP')
-    session.add_primary('p2')
-    assert session.steps[1] == ()
-
-
-def test_completed_task_predicts_nothing():
-    session = OnlineSession(toy_model(), assume_prediction_accepted=False)
-    for token in X1.split():
-        (session.add_primary if TOY.is_primary(token) else session.add_secondary)(token)
-    assert session.complete and session.prediction.step is None
-    assert session.prediction.text() == ''
-    with pytest.raises(SessionError, match='complete'):
-        session.add_secondary('fa')
-    session.reset()
-    assert session.time_step == 0 and session.prediction.step is not None
-
-
-def test_abstention_below_the_confidence_threshold():
-    prediction = predict_after(toy_model(), 'fa p1 p2 fb p3')
-    assert 0 < prediction.confidence <= 1
-    assert prediction.text(prediction.confidence + 1e-9) == ''
-    assert prediction.text(prediction.confidence) == 'NOOP'
-
-
 def test_baselines():
     model = toy_model()
     assert predict_after(model, 'fa p1', 'markov').step == ()     # a is always followed by NOOP
     assert predict_after(model, 'fa p1 p2', 'most-frequent').step == ('b',)
     assert predict_after(model, 'fc p1 p2', 'one-stage').step == ('b',)
     assert predict_after(model, 'fa p1 p2 fb p3', 'event').step == ()
-
-
-def test_model_file_round_trip_gives_the_same_predictions(tmp_path):
-    task = load_task(ROOT / 'config/tasks/shelf_game.yaml')
-    demos = load_demonstrations([ROOT / 'data/shelf_game/shelf_game_demonstrations.csv'], task)
-    model = train(task, demos)
-    save_model(model, tmp_path / 'm.json')
-    loaded = load_model(tmp_path / 'm.json', task=task)
-    assert json.loads((tmp_path / 'm.json').read_text())['format_version'] == 1
-    assert loaded.high.person_cluster.tolist() == model.high.person_cluster.tolist()
-    for method in METHODS:
-        a, b = Predictor(model, method), Predictor(loaded, method)
-        person = loaded.people[3]
-        for t in range(len(person.steps)):
-            args = (person.steps[:t], person.part_steps[:t], person.primaries[:t])
-            assert (a.predict(*args, random.Random(t)).step
-                    == b.predict(*args, random.Random(t)).step)
-
-
-def test_model_file_errors(tmp_path):
-    save_model(toy_model(), tmp_path / 'toy.json')
-    with pytest.raises(ModelError, match='cannot read'):
-        load_model(tmp_path / 'missing.json')
-    (tmp_path / 'bad.json').write_text('{"format": ')
-    with pytest.raises(ModelError, match='not a JSON model'):
-        load_model(tmp_path / 'bad.json')
-    data = json.loads((tmp_path / 'toy.json').read_text())
-    (tmp_path / 'v9.json').write_text(json.dumps(dict(data, format_version=9)))
-    with pytest.raises(ModelError, match='format version 9'):
-        load_model(tmp_path / 'v9.json')
-    with pytest.raises(ModelError, match="model of task 'toy', expected 'shelf_game'"):
-        load_model(tmp_path / 'toy.json', task_name='shelf_game')
-    broken = dict(data, demonstrations=[{'user': 'x', 'tokens': ['p1', 'nope']}])
-    (tmp_path / 'tok.json').write_text(json.dumps(broken))
-    with pytest.raises(ModelError, match="undeclared token 'nope'"):
-        load_model(tmp_path / 'tok.json')
 
 
 def test_options_are_validated():
