@@ -5,7 +5,7 @@ from assembly_assist.interfaces import TOPICS
 from assembly_assist.io.bags import SessionRecorder
 from assembly_assist.method.demonstration import Demonstration
 from assembly_assist.method.model import train
-from assembly_assist.method.session import OnlineSession
+from assembly_assist.method.session import PRIMARY, OnlineSession
 from assembly_assist.method.task import Task
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -32,25 +32,19 @@ def toy_model(**options):
 
 def predict_after(model, text, method='two-stage', seed=0):
     """The prediction of a session of the toy task after the tokens of ``text``."""
-    session = OnlineSession(model, method, seed, assume_prediction_accepted=False)
+    session = OnlineSession(model, method, seed, assume_prediction_accepted=False, restart=False)
     for token in text.split():
-        (session.add_primary if TOY.is_primary(token) else session.add_secondary)(token)
+        session.add(token)
     return session.prediction
 
 
-def offline_texts(model, tokens, seed=0, resets_at_completion=True):
+def offline_texts(model, tokens, seed=0):
     """The prediction texts an OnlineSession gives: first, then after each primary action."""
-    from assembly_assist.method.session import OnlineSession
     session = OnlineSession(model, seed=seed)
-    texts = [session.prediction.text()]
+    texts = [session.text]
     for token in tokens:
-        if model.task.is_primary(token):
-            session.add_primary(token)
-            if session.complete and resets_at_completion:
-                session.reset()
-            texts.append(session.prediction.text())
-        else:
-            session.add_secondary(token)
+        if session.add(token).kind == PRIMARY:
+            texts.append(session.text)
     return texts
 
 

@@ -2,7 +2,7 @@
 
 For each size, generated bookcase demonstrations (seed 1) are trained on, then held-out generated
 people (seed 2) are fed one action at a time to an OnlineSession; the latency of one update is the
-time of ``add_primary`` (primary action in, prediction out), secondaries included.
+time of ``OnlineSession.add`` of a primary action (the action in, the prediction out).
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from assembly_assist.io.task_file import load_task
 from assembly_assist.method.bookcase import generate_users
 from assembly_assist.method.model import train
 from assembly_assist.method.predictors import Predictor
-from assembly_assist.method.session import OnlineSession
+from assembly_assist.method.session import PRIMARY, OnlineSession
 from assembly_assist.method.steps import event_labels, split_steps
 
 HELD_OUT = 60
@@ -30,12 +30,9 @@ def _latencies(model, people):
     for demo in people:
         session.reset()
         for token in demo.tokens:
-            if model.task.is_primary(token):
-                start = time.perf_counter()
-                session.add_primary(token)
+            start = time.perf_counter()
+            if session.add(token).kind == PRIMARY:
                 latencies.append(time.perf_counter() - start)
-            else:
-                session.add_secondary(token)
     return np.array(latencies)
 
 

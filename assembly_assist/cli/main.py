@@ -66,7 +66,7 @@ def build_parser():
 
     p = sub.add_parser('predict', help='next secondary step after a history of tokens')
     p.add_argument('--model', required=True)
-    p.add_argument('--method', default='two-stage')
+    p.add_argument('--method', default='two-stage', choices=METHOD_NAMES.split(','))
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('tokens', nargs='*', help='primary and secondary tokens in the order performed')
 

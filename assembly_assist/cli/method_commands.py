@@ -10,10 +10,13 @@ from assembly_assist.io.task_file import load_task
 from assembly_assist.method.demonstration import DemoError
 from assembly_assist.method.model import train as train_model
 from assembly_assist.method.predictors import METHODS
-from assembly_assist.method.session import SessionError, predict_history
+from assembly_assist.method.session import OnlineSession, SessionError
 from assembly_assist.method.task import TaskError
 
-ERRORS = (TaskError, DemoError, ModelError, SessionError, ValueError, OSError)
+# The project's own errors, raised where a user's input enters, and OSError, which here can only
+# come from writing an output path the user gave (reading errors are DemoError, ModelError, ...).
+# Anything else is a bug and prints its traceback.
+ERRORS = (TaskError, DemoError, ModelError, SessionError, OSError)
 
 
 def _fail(error):
@@ -89,9 +92,13 @@ def predict(args):
     """assembly_assist predict: the next step after a history; first line in topic format."""
     try:
         model = load_model(args.model)
-        prediction = predict_history(model, args.tokens, args.method, args.seed)
+        session = OnlineSession(model, args.method, args.seed, assume_prediction_accepted=False,
+                                restart=False)
+        for token in args.tokens:
+            session.add(token)
     except ERRORS as error:
         return _fail(error)
+    prediction = session.prediction
     print(prediction.text())
     print(f'time_step: {prediction.time_step}  confidence: {prediction.confidence:.3f}  '
           f'explained: {prediction.explained}')

@@ -1,7 +1,16 @@
-"""Demonstrations from rosbag2 session bags."""
+"""Demonstrations from rosbag2 session bags, rebuilt by the online session's own rules.
+
+The recorded messages of the action and prediction topics are replayed, in recorded order,
+through ``assembly_assist.method.session.History``: the step semantics are those of infer_node
+(as the bag recorded them in its custom_data, ``assume_prediction_accepted``; true for a bag
+that does not say), and inputs the node rejects are skipped the same way. One reading rule is
+the bag's own: a primary action the current person already performed (other than a repeat of the
+last one, ``ros2 topic pub`` at 1 Hz) starts a new person, as after ``/assembly/reset`` in a bag
+of ``ros2 bag record``. Each person with a primary action is one demonstration.
+"""
 from __future__ import annotations
 
-from assembly_assist.interfaces import NOOP, TOPICS
+from assembly_assist.interfaces import TOPICS, parse_step
 from assembly_assist.io.bags import (
     CUSTOM,
     ROLES,
@@ -13,13 +22,15 @@ from assembly_assist.io.bags import (
     find_bags,
 )
 from assembly_assist.method.demonstration import Demonstration
+from assembly_assist.method.session import PRIMARY, SECONDARY, History, SessionError, read_token
+
+KINDS = {'primary_action_topic': PRIMARY, 'secondary_action_topic': SECONDARY}
 
 
 def read_session_bags(path, task, assume_prediction_accepted=None):
-    """The demonstrations of the bags at ``path`` (see the module docstring for the rules).
+    """The demonstrations of the bags at ``path`` (a bag, an MCAP or sqlite3 file, a folder).
 
-    ``assume_prediction_accepted`` overrides what each bag recorded (None: as recorded, true
-    for bags that do not say).
+    ``assume_prediction_accepted`` overrides what each bag recorded (None: as recorded).
     """
     demos = []
     for bag in find_bags(path):
@@ -35,11 +46,14 @@ def read_session_bags(path, task, assume_prediction_accepted=None):
         for topic, msgtype, _, data in bag_messages(bag, set(roles)):
             if msgtype != STRING:
                 raise BagError(f'{bag}: topic {topic} has type {msgtype}, expected {STRING}')
-            texts.append((roles[topic], decode_string(data).strip()))
-        sessions = split_sessions(texts, task, assume)
+            texts.append((roles[topic], decode_string(data)))
+        try:
+            sessions = split_sessions(texts, task, assume)
+        except BagError as error:
+            raise BagError(f'{bag}: {error}') from None
         for number, tokens in enumerate(sessions, start=1):
-            user = bag.stem if len(sessions) == 1 else f'{bag.stem}-{number}'
             complete = sum(task.is_primary(t) for t in tokens) == len(task.primary_actions)
+            user = bag.stem if len(sessions) == 1 else f'{bag.stem}-{number}'
             demos.append(Demonstration(user, tokens, {'bag': str(bag), 'session': number,
                                                       'complete': complete},
                                        f'{bag} (session {number})'))
@@ -49,41 +63,62 @@ def read_session_bags(path, task, assume_prediction_accepted=None):
 
 
 def split_sessions(messages, task, assume_prediction_accepted=True):
-    """Token sequences of the sessions in ``messages``, [(role, text)] in recorded order."""
-    sessions, tokens, done, step, last, prediction = [], [], [], [], None, None
+    """The people in ``messages``, [(role, text)] in recorded order, replayed through History.
 
-    def close():
-        if done:
-            sessions.append(tuple(tokens))
-        tokens.clear()
-        done.clear()
-
+    Returns the token sequence of every person with a primary action.
+    """
+    replay = _Replay(task, assume_prediction_accepted)
     for role, text in messages:
         if role == 'prediction_topic':
-            prediction = text
-        elif role == 'secondary_action_topic':
-            if text == NOOP or task.is_secondary(text):
-                step.append(text)
-        elif task.is_primary(text) and text != last:
-            if text in done:
-                close()
-            if not step and assume_prediction_accepted and prediction is not None:
-                step = _prediction_tokens(prediction, task)
-            tokens.extend(step + [text])
-            done.append(text)
-            step, last = [], text
-            if len(done) == len(task.primary_actions):
-                close()
-    close()
-    return sessions
+            replay.prediction(text)
+        else:
+            replay.action(text, KINDS[role])
+    replay.next_person()
+    return replay.sessions
 
 
-def _prediction_tokens(text, task):
-    if text in ('', NOOP):
-        return []
-    parts = text.split(',')
-    undeclared = [p for p in parts if p not in task.parts]
-    if undeclared:
-        raise BagError(f'prediction {text!r} names parts not declared by task {task.name}: '
-                       f'{undeclared}')
-    return parts
+class _Replay:
+    """The people of a recording, one History each."""
+
+    def __init__(self, task, assume_prediction_accepted):
+        self.task = task
+        self.assume = assume_prediction_accepted
+        self.sessions = []
+        self.history = History(task, 'part', assume_prediction_accepted)
+        self.last = None
+
+    def prediction(self, text):
+        try:
+            self.history.publish(parse_step(text))
+        except (ValueError, SessionError) as error:
+            raise BagError(f'prediction {text!r}: {error}') from None
+
+    def action(self, text, kind):
+        try:
+            token = read_token(text)
+            if token == self.last and self.task.is_primary(token):
+                return
+            accepted = self._add(token, kind)
+        except SessionError:
+            return                          # rejected by the node too: not part of the session
+        if accepted.kind == PRIMARY:
+            self.last = token
+            if accepted.completed:
+                self.next_person()
+
+    def _add(self, token, kind):
+        try:
+            return self.history.add(token, kind)
+        except SessionError as error:
+            if error.reason != 'repeated' or token not in self.history.primaries:
+                raise
+        self.next_person()
+        return self.history.add(token, kind)
+
+    def next_person(self):
+        """Close the current person (if they did anything); the published prediction carries."""
+        if self.history.primaries:
+            self.sessions.append(self.history.tokens)
+        published = self.history.published
+        self.history = History(self.task, 'part', self.assume)
+        self.history.publish(published)

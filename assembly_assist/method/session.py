@@ -1,124 +1,264 @@
-"""The online session of one person (Sec. III, Online Execution Phase; INTERFACES.md)."""
+"""The online session of a person (paper Sec. III, Online Execution Phase; INTERFACES.md).
 
+The one home of the step and acceptance rules ("Step semantics" in INTERFACES.md), used by
+infer_node for live input, by ``assembly_assist predict`` and by the bag reader, which rebuilds a
+recorded demonstration by replaying the recorded messages through ``History``:
+
+- the step set s_{t+1} is the secondary actions reported between primary actions t and t+1;
+  ``NOOP`` reports an empty step explicitly;
+- when none was reported and ``assume_prediction_accepted`` is true, the step set that was
+  published as the prediction counts as performed (an abstention counts as NOOP);
+- an input is rejected, and changes nothing, when it is empty or longer than ``MAX_CHARS``
+  (``malformed``), not a token of the task (``undeclared``), a primary action given as a
+  secondary one or the reverse (``wrong_topic``), or a primary action already performed by
+  this person (``repeated``); ASCII whitespace around a token is ignored;
+- when the last primary action is performed the task is complete and, in an ``OnlineSession``,
+  the next person starts at once; a repeat of that last action (``ros2 topic pub`` at 1 Hz) is
+  still ``repeated`` until ``reset``.
+"""
 from __future__ import annotations
 
 import random
+from collections import Counter
+from dataclasses import dataclass
 
-from assembly_assist.method.predictors import Predictor
+from assembly_assist.interfaces import NOOP
+from assembly_assist.method.predictors import make_predictor
 from assembly_assist.method.steps import StepSequence, step_key
-from assembly_assist.method.task import NOOP, TaskError
+from assembly_assist.method.task import Task, TaskError
+
+MAX_CHARS = 256
+REASONS = ('malformed', 'undeclared', 'wrong_topic', 'repeated')
+PRIMARY, SECONDARY = 'primary', 'secondary'
+ASCII_WHITESPACE = ' \t\n\r\x0b\x0c'
 
 
 class SessionError(ValueError):
-    """An action that the online session cannot accept (it leaves the session unchanged).
+    """An input the session does not accept; it leaves the session unchanged.
 
-    ``reason`` says why: 'undeclared' (not a token of the task), 'wrong_kind' (a primary action
-    given as secondary or the reverse), 'repeated' (a primary action already performed) or
-    'complete' (the task is done).
+    ``reason`` is one of ``REASONS``.
     """
 
-    def __init__(self, reason, message):
+    def __init__(self, reason: str, message: str):
         super().__init__(message)
         self.reason = reason
 
 
-class OnlineSession:
-    """One person's session: actions in, predictions out (the infer_node's functional core).
+@dataclass(frozen=True)
+class Accepted:
+    """An accepted input: its token, its kind (PRIMARY or SECONDARY), whether it ended the task."""
 
-    Step semantics (INTERFACES.md): the step set before a primary action is what was reported
-    with ``add_secondary`` since the previous one; when nothing was reported and
-    ``assume_prediction_accepted`` is true, the published prediction counts as performed (an
-    abstention, below ``confidence_threshold``, counts as NOOP).
+    token: str
+    kind: str
+    completed: bool = False
+
+
+def read_token(text: str) -> str:
+    """The token of an input text (ASCII whitespace around it ignored), or SessionError."""
+    if len(text) > MAX_CHARS:
+        raise SessionError('malformed', f'input of {len(text)} characters (at most {MAX_CHARS})')
+    token = text.strip(ASCII_WHITESPACE)
+    if not token:
+        raise SessionError('malformed', 'empty input')
+    return token
+
+
+class History:
+    """The history x = (s_1, a_1, ..., s_t, a_t) of one person, built input by input.
+
+    Parameters
+    ----------
+    task : Task
+        The declared vocabulary.
+    abstraction : str
+        How step sets are compared (``'part'`` or ``'action'``, see ``steps.step_key``).
+    assume_prediction_accepted : bool
+        With no secondary action reported before a primary action, the published prediction
+        counts as performed.
     """
 
-    def __init__(
-        self,
-        model,
-        method='two-stage',
-        seed=0,
-        assume_prediction_accepted=True,
-        confidence_threshold=0.0,
-    ):
-        self.model = model
-        self.task = model.task
-        self.predictor = Predictor(model, method)
-        self.rng = random.Random(seed)
+    def __init__(self, task: Task, abstraction: str = 'part',
+                 assume_prediction_accepted: bool = True):
+        self.task = task
+        self.abstraction = abstraction
         self.assume_prediction_accepted = assume_prediction_accepted
-        self.confidence_threshold = confidence_threshold
-        self.reset()
-
-    def reset(self):
-        """Start a new person (the random stream goes on)."""
-        self.steps, self.part_steps, self.primaries = [], [], []
-        self.history = ()
-        self._pending, self._explicit_noop = [], False
-        self.prediction = self._predict()
+        self.tokens: tuple[str, ...] = ()
+        self.primaries: tuple[str, ...] = ()
+        self.steps: tuple[tuple[str, ...], ...] = ()
+        self.part_steps: tuple[tuple[str, ...], ...] = ()
+        self.published: tuple[str, ...] | None = None
+        self._pending: list[str] = []
 
     @property
-    def time_step(self):
-        """Number of primary actions performed so far."""
+    def time_step(self) -> int:
+        """Number of primary actions performed so far (t)."""
         return len(self.primaries)
 
     @property
-    def complete(self):
+    def complete(self) -> bool:
         """True once every primary action of the task has been performed."""
         return self.time_step >= len(self.task.primary_actions)
 
-    def _predict(self):
-        history = StepSequence(tuple(self.primaries), tuple(self.steps), tuple(self.part_steps))
-        return self.predictor.predict(history, self.rng)
+    @property
+    def sequence(self) -> StepSequence:
+        """The history as the predictors take it."""
+        return StepSequence(self.primaries, self.steps, self.part_steps)
 
-    def _misfit(self, token, wanted):
-        if self.task.is_primary(token) or self.task.is_secondary(token):
-            return SessionError(
-                'wrong_kind', f'{token!r} is not a {wanted} action of task {self.task.name}'
-            )
-        return SessionError('undeclared', f'undeclared token {token!r} (task {self.task.name})')
+    def publish(self, step: tuple[str, ...] | None) -> None:
+        """Record the step set now published as the prediction (None: abstained, nothing)."""
+        if step is not None:
+            undeclared = [part for part in step if part not in self.task.parts]
+            if undeclared:
+                raise SessionError('undeclared', f'prediction names parts not declared by task '
+                                                 f'{self.task.name}: {undeclared}')
+        self.published = step
 
-    def add_secondary(self, token):
-        """Record a secondary action (token, part type or NOOP) performed by or for the person."""
+    def kind_of(self, token: str) -> str:
+        """PRIMARY or SECONDARY for a declared token (``NOOP`` is secondary), else SessionError."""
+        if self.task.is_primary(token):
+            return PRIMARY
+        if token == NOOP or self.task.is_secondary(token):
+            return SECONDARY
+        raise SessionError('undeclared', f'undeclared token {token!r} (task {self.task.name})')
+
+    def add(self, token: str, kind: str | None = None) -> Accepted:
+        """Add one action; ``kind`` (PRIMARY or SECONDARY) is the topic it came on, if any.
+
+        Raises SessionError (and changes nothing) when the action is not accepted.
+        """
+        found = self.kind_of(token)
+        if kind is not None and kind != found:
+            raise SessionError('wrong_topic', f'{token!r} is not a {kind} action of task '
+                                              f'{self.task.name}')
         if self.complete:
-            raise SessionError(
-                'complete', f'secondary action {token!r} after the task is complete'
-            )
-        if token == NOOP:
-            self._explicit_noop = True
-            return
-        if not self.task.is_secondary(token):
-            raise self._misfit(token, 'secondary')
-        self._pending.append(token)
-
-    def add_primary(self, token):
-        """Record a primary action, close its step set and return the new prediction."""
-        if not self.task.is_primary(token):
-            raise self._misfit(token, 'primary')
+            raise SessionError('repeated' if found == PRIMARY else 'wrong_topic',
+                               f'{token!r} after the task is complete')
+        if found == SECONDARY:
+            self._pending.append(token)
+            return Accepted(token, SECONDARY)
         if token in self.primaries:
-            raise SessionError(
-                'repeated', f'primary action {token!r} was already performed in this session'
-            )
-        performed = list(self._pending)
-        if not performed and not self._explicit_noop and self.assume_prediction_accepted:
-            if self.prediction.text(self.confidence_threshold):
-                performed = list(self.prediction.step)
-        abstraction = self.model.options['abstraction']
+            raise SessionError('repeated',
+                               f'primary action {token!r} was already performed in this session')
+        performed = self._performed()
+        fetched = [t for t in performed if t != NOOP]
         try:
-            self.steps.append(step_key(performed, self.task, abstraction))
-            self.part_steps.append(step_key(performed, self.task, 'part'))
+            step = step_key(fetched, self.task, self.abstraction)
+            part_step = step_key(fetched, self.task, 'part')
         except TaskError as error:
             raise SessionError('undeclared', str(error)) from None
-        self.primaries.append(token)
-        self.history += tuple(performed) + (token,)
-        self._pending, self._explicit_noop = [], False
-        self.prediction = self._predict()
-        return self.prediction
+        self.tokens += (*performed, token)
+        self.primaries += (token,)
+        self.steps += (step,)
+        self.part_steps += (part_step,)
+        self._pending = []
+        return Accepted(token, PRIMARY, self.complete)
+
+    def _performed(self) -> list[str]:
+        """The secondary actions of the step set that the coming primary action closes."""
+        if self._pending:
+            return list(self._pending)
+        if self.assume_prediction_accepted and self.published:
+            return list(self.published)
+        return []
 
 
-def predict_history(model, tokens, method='two-stage', seed=0):
-    """The prediction after a history of tokens (for ``assembly_assist predict``)."""
-    session = OnlineSession(model, method, seed, assume_prediction_accepted=False)
-    for token in tokens:
-        if model.task.is_primary(token):
-            session.add_primary(token)
-        else:
-            session.add_secondary(token)
-    return session.prediction
+class OnlineSession:
+    """Actions in, predictions out, person after person: the functional core of infer_node.
+
+    Parameters
+    ----------
+    model : Model
+        The trained two-stage model.
+    method : str
+        One of ``predictors.METHODS``.
+    seed : int
+        Seed of the random tie-breaks: the same inputs and seed give the same predictions.
+    assume_prediction_accepted : bool
+        See ``History``.
+    confidence_threshold : float
+        The session abstains (publishes nothing) below this confidence.
+    restart : bool
+        Start the next person at once when the task is complete (infer_node); otherwise the
+        session stays complete, predicting nothing (``assembly_assist predict``).
+    """
+
+    def __init__(self, model, method: str = 'two-stage', seed: int = 0,
+                 assume_prediction_accepted: bool = True, confidence_threshold: float = 0.0,
+                 restart: bool = True):
+        self.model = model
+        self.task = model.task
+        self.predictor = make_predictor(model, method)
+        self.rng = random.Random(seed)
+        self.assume_prediction_accepted = assume_prediction_accepted
+        self.confidence_threshold = confidence_threshold
+        self.restart = restart
+        self.rejected = Counter(dict.fromkeys(REASONS, 0))
+        self.number = 0
+        self._last_primary = None
+        self._start_person()
+
+    @property
+    def text(self) -> str:
+        """The current prediction in the topic's format ('' when abstaining)."""
+        return self.prediction.text(self.confidence_threshold)
+
+    @property
+    def time_step(self) -> int:
+        """Number of primary actions the current person has performed."""
+        return self.history.time_step
+
+    @property
+    def complete(self) -> bool:
+        """True when the current person has performed every primary action."""
+        return self.history.complete
+
+    def set_assume_prediction_accepted(self, value: bool) -> None:
+        """Change the step semantics from the next primary action on."""
+        self.assume_prediction_accepted = value
+        self.history.assume_prediction_accepted = value
+
+    def set_confidence_threshold(self, value: float) -> None:
+        """Change the abstention threshold (the current prediction is published anew)."""
+        self.confidence_threshold = value
+        self._publish()
+
+    def add(self, text: str, kind: str | None = None) -> Accepted:
+        """Take one input text (``kind``: the topic it came on); what was accepted.
+
+        A primary action is followed by the next prediction (``prediction``). Raises
+        SessionError, counted in ``rejected``, for an input the rules refuse.
+        """
+        try:
+            token = read_token(text)
+            if token == self._last_primary and not self.history.primaries:
+                raise SessionError('repeated', f'primary action {token!r} was just performed '
+                                               "(the last one of the previous person's task)")
+            accepted = self.history.add(token, kind)
+        except SessionError as error:
+            self.rejected[error.reason] += 1
+            raise
+        if accepted.kind == PRIMARY:
+            self._last_primary = token
+            if accepted.completed and self.restart:
+                self._start_person()
+            else:
+                self._predict()
+        return accepted
+
+    def reset(self) -> None:
+        """End the current person's session and start the next one (the random stream goes on)."""
+        self._last_primary = None
+        self._start_person()
+
+    def _start_person(self) -> None:
+        self.number += 1
+        self.history = History(self.task, self.model.options['abstraction'],
+                               self.assume_prediction_accepted)
+        self._predict()
+
+    def _predict(self) -> None:
+        self.prediction = self.predictor.predict(self.history.sequence, self.rng)
+        self._publish()
+
+    def _publish(self) -> None:
+        self.history.publish(self.prediction.step if self.text else None)

@@ -86,8 +86,7 @@ def test_bad_inputs_are_counted_logged_once_and_change_nothing(start_node, probe
     assert len(probe.predictions) == predictions          # nothing published for them
     counts = {k: int(v) for k, v in probe.statuses[-1].items() if k.startswith('rejected')}
     assert counts == {'rejected': 10, 'rejected_repeated': 3, 'rejected_undeclared': 2,
-                      'rejected_malformed': 3, 'rejected_wrong_topic': 2,
-                      'rejected_not_accepted': 0}
+                      'rejected_malformed': 3, 'rejected_wrong_topic': 2}
     send(probe, task, tokens[cut:])                      # to the end: the session was intact
     assert probe.predictions == offline_texts(model, tokens)
     probe.publish('primary_action_topic', tokens[-1])    # 1 Hz repeat after completion
@@ -97,10 +96,9 @@ def test_bad_inputs_are_counted_logged_once_and_change_nothing(start_node, probe
                             + 1)
     offline = OnlineSession(model, seed=0)
     for token in tokens:
-        (offline.add_primary if task.is_primary(token) else offline.add_secondary)(token)
+        offline.add(token)                               # completes: the next person starts
     offline.reset()
-    offline.reset()
-    assert probe.predictions[-1] == offline.prediction.text()
+    assert probe.predictions[-1] == offline.text
     assert node.stop() == 0
     log = node.output()
     assert log.count("ignored 'cl' on /assembly/primary_action") == 1
@@ -122,17 +120,18 @@ def test_flood_keeps_the_node_up_bounded_and_its_bag_right(start_node, probe, mo
     assert settle(probe), 'the node was still busy a minute after the flood'
     assert node.proc.poll() is None
     assert node.rss_kb() - rss_before < 30_000, 'memory grew under the flood'
-    rejected = int(probe.statuses[-1]['rejected'])
-    assert 0 < rejected <= 10000
+    last = {k: int(v) for k, v in probe.statuses[-1].items() if k.startswith('rejected_')}
+    assert sum(last.values()) == int(probe.statuses[-1]['rejected']) <= 10000
+    assert all(last[f'rejected_{r}'] > 0 for r in ('repeated', 'undeclared', 'malformed',
+                                                    'wrong_topic')), last
     send(probe, task, ['cr'])
     offline = OnlineSession(model, seed=0)
-    offline.add_secondary('lr_left')
-    offline.add_primary('cl')
-    offline.add_primary('cr')
-    assert probe.predictions[-1] == offline.prediction.text()
+    for token in ('lr_left', 'cl', 'cr'):
+        offline.add(token)
+    assert probe.predictions[-1] == offline.text
     assert node.stop() == 0
     [demo] = read_session_bags(tmp_path / 'bags', task)
-    assert demo.tokens == offline.history
+    assert demo.tokens == offline.history.tokens
 
 
 def test_sigkill_mid_session_leaves_a_bag_to_train_on(start_node, probe, model, model_path,
@@ -144,18 +143,19 @@ def test_sigkill_mid_session_leaves_a_bag_to_train_on(start_node, probe, model, 
     send(probe, task, tokens)
     offline = OnlineSession(model, seed=0)
     for token in tokens:
-        (offline.add_primary if task.is_primary(token) else offline.add_secondary)(token)
+        offline.add(token)
+    expected = offline.history.tokens      # up to the last primary action: a step in progress
 
     def recorded():               # the node records right after publishing
         try:
-            return read_session_bags(tmp_path / 'bags', task)[0].tokens == offline.history
+            return read_session_bags(tmp_path / 'bags', task)[0].tokens == expected
         except ValueError:
             return False
     assert probe.spin_until(recorded, 5)
     os.killpg(node.proc.pid, signal.SIGKILL)
     node.proc.wait(10)
     [demo] = load_demonstrations([tmp_path / 'bags'], task)
-    assert demo.tokens == offline.history and not demo.meta['complete']
+    assert demo.tokens == expected and not demo.meta['complete']
     out = tmp_path / 'retrained.json'
     subprocess.run([sys.executable, '-m', 'assembly_assist.cli.main', 'train', '--task',
                     str(ROOT / 'config/tasks/shelf_game.yaml'), '--demos',
@@ -221,3 +221,70 @@ def test_replayed_bag_gets_the_offline_predictions(source, start_node, probe, mo
     assert probe.spin_until(lambda: len(probe.predictions) >= len(expected))
     assert probe.predictions == expected
     assert node.stop() == 0
+
+
+
+def call(probe, service_type, name, request, timeout=10.0):
+    """Call a service of infer_node from the probe; the response."""
+    client = probe.node.create_client(service_type, name)
+    try:
+        assert client.wait_for_service(timeout_sec=timeout), f'no service {name}'
+        future = client.call_async(request)
+        assert probe.spin_until(future.done, timeout)
+        return future.result()
+    finally:
+        probe.node.destroy_client(client)
+
+
+def set_parameter(probe, name, value):
+    """``ros2 param set /infer_node name value``; the SetParametersResult."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+    return call(probe, SetParameters, '/infer_node/set_parameters', request).results[0]
+
+
+def test_live_parameters_take_effect_and_the_others_are_read_only(start_node, probe, model,
+                                                                  model_path, task):
+    from rcl_interfaces.srv import DescribeParameters
+    node = start_node('--ros-args', '-p', f'model:={model_path}')
+    started(probe, 'primary_action_topic')
+    first = probe.predictions[-1]
+    assert first != ''
+    assert set_parameter(probe, 'confidence_threshold', 0.99).successful
+    assert probe.spin_until(lambda: probe.predictions[-1] == '')        # abstains at once
+    refused = set_parameter(probe, 'confidence_threshold', 2.5)
+    assert not refused.successful and refused.reason
+    assert set_parameter(probe, 'confidence_threshold', 0.0).successful
+    assert probe.spin_until(lambda: probe.predictions[-1] == first)
+    for name, value in [('seed', 3), ('model', '/elsewhere.json'), ('record_dir', '/tmp/x')]:
+        result = set_parameter(probe, name, value)
+        assert not result.successful, name
+    assert not set_parameter(probe, 'confidence_threshold', 'high').successful   # wrong type
+    assert set_parameter(probe, 'assume_prediction_accepted', False).successful
+    probe.send('primary_action_topic', 'cl')
+    offline = OnlineSession(model, seed=0, assume_prediction_accepted=False)
+    offline.add('cl')
+    assert probe.predictions[-1] == offline.text
+    described = call(probe, DescribeParameters, '/infer_node/describe_parameters',
+                     DescribeParameters.Request(names=['confidence_threshold', 'seed', 'model']))
+    threshold, seed, model_descriptor = described.descriptors
+    assert (threshold.floating_point_range[0].from_value,
+            threshold.floating_point_range[0].to_value) == (0.0, 1.0)
+    assert not threshold.read_only and seed.read_only and model_descriptor.read_only
+    assert seed.integer_range[0].from_value == 0
+    assert node.stop() == 0
+    assert 'Traceback' not in node.output()
+
+
+@pytest.mark.parametrize('parameter', ['confidence_threshold:=2.5', 'seed:=-1'])
+def test_a_parameter_out_of_its_range_stops_the_node_with_one_line(parameter, model_path):
+    from ros_helpers import launcher
+    result = subprocess.run([str(launcher('infer_node')), '--ros-args',
+                             '-p', f'model:={model_path}', '-p', parameter],
+                            env=node_env(DOMAIN_ID), capture_output=True, text=True, timeout=60,
+                            start_new_session=True)
+    assert result.returncode == 1
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('infer_node: error: '), result.stderr
+    assert parameter.split(':=')[0] in lines[0]
