@@ -3,7 +3,8 @@
 Launch is not available, so this plain entry point starts each node as a child process in its
 own process group, passes the parameters on, and on Ctrl-C (SIGINT) or SIGTERM stops them all
 with SIGINT (SIGKILL after a timeout). When a node exits by itself the others are stopped too.
-A node whose module is missing or does not import is skipped with a log line.
+Every node asked for is started: one that cannot start (its module does not import, a bad
+model or workcell) exits non-zero, and then the others are stopped and bringup exits with its code.
 
     assist_bringup [--model M.json] [--params-file F.yaml ...] [--sim-arm]
                    [-p name:=value ...] [--ros-args ...]
@@ -14,7 +15,6 @@ name, so e.g. a topic name set once reaches all nodes); ``--model`` only to infe
 from __future__ import annotations
 
 import argparse
-import importlib
 import signal
 import sys
 import time
@@ -59,20 +59,10 @@ def node_arguments(executable, args, ros_args):
     return out + list(ros_args)
 
 
-def available_nodes(sim_arm, log):
-    """[(executable, module)] of the nodes to start; the others are logged as skipped."""
-    nodes = []
-    for executable, module, needs_sim_arm in NODES:
-        if needs_sim_arm and not sim_arm:
-            continue
-        try:
-            importlib.import_module(module)
-        except Exception as error:   # a node that does not import is skipped, not fatal
-            log(f'skipping {executable}: {module} does not import '
-                f'({type(error).__name__}: {error})')
-            continue
-        nodes.append((executable, module))
-    return nodes
+def nodes_to_start(sim_arm):
+    """[(executable, module)] of the nodes to start: all of NODES, sim_arm_node with sim_arm."""
+    return [(executable, module) for executable, module, needs_sim_arm in NODES
+            if sim_arm or not needs_sim_arm]
 
 
 def main(argv=None):
@@ -90,13 +80,10 @@ def main(argv=None):
         signal.signal(sig, lambda number, frame: stopping.append(number))
     env = local_ros_env()
     children = {}
-    for executable, module in available_nodes(args.sim_arm, log):
+    for executable, module in nodes_to_start(args.sim_arm):
         command = module_command(module, node_arguments(executable, args, ros_args))
         children[executable] = start_process(command, env=env)
         log(f'started {executable} (pid {children[executable].pid})')
-    if not children:
-        log('no node to start')
-        return 1
     exited = None
     while not stopping and exited is None:
         exited = next((name for name, child in children.items() if child.poll() is not None),

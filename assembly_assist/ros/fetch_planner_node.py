@@ -2,7 +2,9 @@
 
 Each part type of a predicted step (or a fetch request) queues one fetch. Fetches run one at a
 time: the next one is planned from where the last one ended, once its trajectory's duration has
-elapsed and the joint states (if any arrive) have reached its final point.
+elapsed and the joint states (if any arrive) have reached its final point. Those decisions are
+``assembly_assist.planner.fetch_queue``'s; this node turns its clock into seconds, JointState
+into joint vectors, and their outcomes into status messages.
 """
 
 from __future__ import annotations
@@ -19,7 +21,14 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from assembly_assist.interfaces import FETCH_TOPICS, QOS, parse_step
 from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
-from assembly_assist.planner.fetch_queue import PREDICTED, REQUESTED, queue_fetches
+from assembly_assist.planner.fetch_queue import (
+    DONE,
+    PREDICTED,
+    REQUESTED,
+    ActiveFetch,
+    queue_fetches,
+    start_joints,
+)
 from assembly_assist.planner.kinematics import JOINT_NAMES, KinematicsError
 from assembly_assist.planner.workcell import WorkcellError
 from assembly_assist.ros.node_util import Parameter, declare_parameters, qos_profile, run_node
@@ -111,8 +120,8 @@ class FetchPlannerNode(Node):
         self.timeout = float(value['arrival_timeout'])
         self.supersede = bool(value['supersede_predictions'])
         self.queue = []  # (part, PREDICTED or REQUESTED), oldest first
-        self.active = None  # (trajectory, start time) of the fetch being executed
-        self.last_end = None  # joints where the last completed fetch ended
+        self.active = None  # the ActiveFetch being executed
+        self.last_end = None  # joints where the last completed fetch ended (None: unknown)
         self.joint_state = None
         latched = qos_profile(QOS['prediction_topic'])
         reliable = qos_profile(QOS['fetch_request_topic'])
@@ -171,68 +180,48 @@ class FetchPlannerNode(Node):
         else:
             self.joint_state = values
 
+    def now(self) -> float:
+        """The node's clock in seconds (the time of the fetch queue core)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def tick(self) -> None:
         """Finish the active fetch once arrived (or timed out); otherwise start the next one."""
         if self.active is not None:
-            self.check_active()
+            outcome = self.active.check(self.now(), self.joint_state)
+            if outcome is not None:
+                fetch, self.active, self.last_end = self.active, None, outcome.end
+                if outcome.state != DONE:
+                    self.get_logger().warning(f'fetch of {fetch.part!r} failed: {outcome.reason}')
+                self.publish_status(
+                    outcome.state,
+                    fetch.part,
+                    duration=fetch.duration,
+                    slot=fetch.slot,
+                    reason=outcome.reason,
+                )
         if self.active is None and self.queue:
             part, _ = self.queue.pop(0)
             self.start(part)
 
-    def check_active(self) -> None:
-        """Done once the duration elapsed and the arm is at the end; failed after the timeout."""
-        trajectory, started = self.active
-        elapsed = (self.get_clock().now() - started).nanoseconds * 1e-9
-        final = trajectory.positions[-1]
-        arrived = (
-            self.joint_state is None or np.max(np.abs(self.joint_state - final)) <= self.tolerance
-        )
-        if elapsed >= trajectory.duration and arrived:
-            self.active, self.last_end = None, final
-            self.publish_status(
-                'done', trajectory.part, duration=trajectory.duration, slot=trajectory.slot
-            )
-        elif elapsed >= trajectory.duration + self.timeout:
-            self.active, self.last_end = None, None
-            self.publish_status(
-                'failed',
-                trajectory.part,
-                duration=trajectory.duration,
-                slot=trajectory.slot,
-                reason=f'the arm did not reach the final point within {self.timeout:.1f} s '
-                'after the trajectory ended',
-            )
-
     def start(self, part: str) -> None:
-        """Plan a fetch of part and publish it; a failure is reported on the status topic."""
+        """Plan a fetch of part and publish it; a PlanningError is reported on the status topic.
+
+        Only the planner's own error is caught: anything else is a bug and prints its traceback.
+        """
+        start = start_joints(self.last_end, self.joint_state, self.tolerance)
         try:
-            trajectory = self.planner.plan(part, self.start_joints())
+            trajectory = self.planner.plan(part, start)
         except PlanningError as exc:
             self.get_logger().error(f'fetch of {part!r} failed: {exc}')
             self.publish_status('failed', part, reason=str(exc))
             return
-        except Exception as exc:  # never let a planner bug take the node down
-            self.get_logger().error(f'fetch of {part!r} failed unexpectedly: {exc!r}')
-            self.publish_status('failed', part, reason=f'internal error: {exc!r}')
-            return
         self.publish_status('planned', part, duration=trajectory.duration, slot=trajectory.slot)
         self.trajectory_publisher.publish(to_joint_trajectory(trajectory))
-        self.active = (trajectory, self.get_clock().now())
+        self.active = ActiveFetch.of(trajectory, self.now(), self.tolerance, self.timeout)
         self.publish_status('executing', part, duration=trajectory.duration, slot=trajectory.slot)
         self.get_logger().info(
             f'fetching {part} from {trajectory.slot}: {trajectory.duration:.2f} s'
         )
-
-    def start_joints(self) -> np.ndarray | None:
-        """Where the next fetch starts: the last end if the arm is there, else its state."""
-        if self.joint_state is None:
-            return self.last_end
-        if (
-            self.last_end is not None
-            and np.max(np.abs(self.joint_state - self.last_end)) <= self.tolerance
-        ):
-            return self.last_end
-        return self.joint_state
 
     def publish_status(
         self,

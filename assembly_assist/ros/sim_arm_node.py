@@ -84,11 +84,13 @@ class SimArmNode(Node):
     """Follows trajectories and publishes the simulated joint states."""
 
     def __init__(self, **kwargs):
-        """Declare parameters, start at home (WorkcellError on a bad workcell), connect topics."""
+        """Declare parameters, start at home (WorkcellError on a bad workcell), connect topics.
+
+        A publish_rate outside 1..1000 Hz (NaN included) is refused by rclpy at declaration
+        (a ParameterException, which run_node reports in one line).
+        """
         super().__init__(NODE_NAME, **kwargs)
         value = declare_parameters(self, PARAMETERS)
-        if not value['publish_rate'] > 0.0:
-            raise WorkcellError(f'publish_rate must be positive, got {value["publish_rate"]}')
         self.positions = np.array(load_workcell(value['workcell'] or None).home)
         self.velocities = np.zeros(len(JOINT_NAMES))
         self.active = None  # (times, positions, velocities, start time)

@@ -2,6 +2,8 @@
 from collections import Counter
 from pathlib import Path
 
+import pytest
+
 from assembly_assist.io.demonstrations import load_demonstrations
 from assembly_assist.io.task_file import load_task
 from assembly_assist.method.bookcase import DOMINANT_ORDERS, generate_users
@@ -12,6 +14,20 @@ from assembly_assist.method.model import person_of, train
 ROOT = Path(__file__).resolve().parents[2]
 BOOKCASE = load_task(ROOT / 'config/tasks/bookcase.yaml')
 EVENT = {'C': ('connector',), 'F': ('long_board', 'short_board'), 'S': ('shelf',)}
+# The README's leave-one-user-out means on the 18 bundled users (100 trials of the tie-breaks).
+README_BOOKCASE = {'two-stage': 0.874, 'event': 0.805, 'one-stage': 0.632}
+
+
+def bundled_users():
+    return load_demonstrations([ROOT / 'data/bookcase/bookcase_users.csv'], BOOKCASE)
+
+
+def clusters_by_order(demos, model):
+    """Drawn order (meta['order']) -> the high-level clusters of the people drawn with it."""
+    clusters = {}
+    for demo, cluster in zip(demos, model.high.person_cluster):
+        clusters.setdefault(demo.meta['order'], set()).add(int(cluster))
+    return clusters
 
 
 def test_generated_people_do_every_connection_once_with_declared_parts():
@@ -36,13 +52,46 @@ def test_generator_is_seeded_and_draws_the_dominant_event_orders():
 
 
 def test_bundled_users_are_the_generator_output():
-    bundled = load_demonstrations([ROOT / 'data/bookcase/bookcase_users.csv'], BOOKCASE)
+    bundled = bundled_users()
     assert [d.tokens for d in bundled] == [d.tokens for d in generate_users(18, seed=0)]
+    assert [d.meta['order'] for d in bundled] == \
+           [d.meta['order'] for d in generate_users(18, seed=0)]
+
+
+def test_high_level_clusters_of_the_bundled_users_follow_the_drawn_orders():
+    """What the high level finds on the 18 bundled users, by the order each was drawn with.
+
+    Drawn: F S C x7, C F S x4, F C S x3 (dominant); C S1 F S2 x2, S C F x1, S F C x1 (outliers).
+    Found (threshold 1.0, variance ratio 40.8): {F S C, F C S} (10 people), {C F S, C S1 F S2}
+    (6), {S C F, S F C} (2). People of one dominant order always share a cluster, and C F S is
+    apart from the orders that start with the frame; but F S C and F C S are one shift apart
+    under the modified Levenshtein distance, and merge at height 1 together with the other
+    one-edit pairs, so the best cut keeps them in one cluster.
+    """
+    demos = bundled_users()
+    model = train(BOOKCASE, demos)
+    clusters = clusters_by_order(demos, model)
+    dominant = [' '.join(order) for order in DOMINANT_ORDERS]
+    assert {order: len(clusters[order]) for order in dominant} == dict.fromkeys(dominant, 1)
+    (fsc,), (cfs,), (fcs,) = clusters['F S C'], clusters['C F S'], clusters['F C S']
+    assert cfs != fsc and cfs != fcs
+    assert fcs == fsc  # one shift apart: not told apart at this cut (see the docstring)
+    assert model.high.cluster_sizes().tolist() == [10, 6, 2]
+    assert model.high.threshold == 1.0 and model.high.dominant() == [0, 1, 2]
+    assert clusters == {'F S C': {0}, 'F C S': {0}, 'C F S': {1}, 'C S1 F S2': {1},
+                        'S C F': {2}, 'S F C': {2}}
 
 
 def test_two_stage_model_finds_the_dominant_orders():
-    model = train(BOOKCASE, generate_users(60, seed=6))
-    assert len(model.high.dominant()) >= 2
+    """60 generated people, as on the bundled users: clusters of 32 (F C S x20, F S C x11, one
+    outlier), 23 (C F S x22, one outlier) and 5 (outliers that start with the shelves).
+    """
+    demos = generate_users(60, seed=6)
+    model = train(BOOKCASE, demos)
+    clusters = clusters_by_order(demos, model)
+    assert all(len(clusters[' '.join(order)]) == 1 for order in DOMINANT_ORDERS)
+    assert clusters['C F S'] != clusters['F S C'] == clusters['F C S']
+    assert model.high.cluster_sizes().tolist() == [32, 23, 5]
     assert (('shelf',), 0) in model.low
 
 
@@ -58,3 +107,14 @@ def test_leave_one_user_out_report(tmp_path):
     assert set(report['tests']) == {'two-stage vs event', 'two-stage vs most-frequent',
                                     'event vs most-frequent'}
     assert report['methods']['two-stage']['mean'] > report['methods']['most-frequent']['mean']
+
+
+def test_leave_one_user_out_on_the_bundled_users_keeps_the_papers_order():
+    """5 trials give 0.8740 / 0.8035 / 0.6340 (100 trials: the README's 0.874 / 0.805 / 0.632)."""
+    report = evaluate(BOOKCASE, bundled_users(), list(README_BOOKCASE), trials=5,
+                      progress=False)
+    means = {m: report['methods'][m]['mean'] for m in README_BOOKCASE}
+    assert means['two-stage'] > means['event'] > means['one-stage']
+    assert means == pytest.approx(README_BOOKCASE, abs=0.005)
+    assert report['tests']['two-stage vs event']['p'] < 0.01
+    assert report['tests']['event vs one-stage']['p'] < 0.01

@@ -49,9 +49,11 @@ def test_bringup_passes_parameters_and_stops_every_node(probe, model_path, tmp_p
             stop_process(proc)
     output = log_path.read_text()
     pids = started_pids(output)
-    assert 'infer_node' in pids, output
-    for name in ('fetch_planner_node', 'sim_arm_node'):
-        assert name in pids or f'skipping {name}' in output
+    assert set(pids) == {'infer_node', 'fetch_planner_node', 'sim_arm_node'}, output
+    assert 'skipping' not in output
+    stopped = re.search(r'stopped: (.*)', output)
+    assert stopped, output
+    assert stopped.group(1) == 'infer_node (0), fetch_planner_node (0), sim_arm_node (0)'
     assert all(not Path(f'/proc/{pid}').exists() for pid in pids.values())
     assert 'Traceback' not in output
 
@@ -91,5 +93,12 @@ def test_demo_runs_end_to_end(tmp_path):
     assert result.returncode == 0, result.stdout + result.stderr
     lines = [line for line in result.stdout.splitlines() if line.strip().startswith('t=')]
     assert len(lines) == 12
-    assert re.search(r'demo: \d+/12 steps predicted correctly', result.stdout)
+    summary = re.search(
+        r'demo: (\d+)/12 steps predicted correctly .*bringup exited with code (-?\d+)',
+        result.stdout,
+    )
+    assert summary, result.stdout + result.stderr
+    # the held-out user gets 11/12 with the default seed; 9 leaves room, 0/12 does not pass
+    assert int(summary.group(1)) >= 9, result.stdout + result.stderr
+    assert int(summary.group(2)) == 0, result.stdout + result.stderr
     assert list((tmp_path / 'recordings').iterdir())

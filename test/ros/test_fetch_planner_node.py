@@ -36,10 +36,14 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E
 
 from assembly_assist.io.resources import bundled_path  # noqa: E402
 from assembly_assist.planner import kinematics  # noqa: E402
+from assembly_assist.planner.fetch_planner import PlanningError  # noqa: E402
 from assembly_assist.planner.kinematics import JOINT_NAMES  # noqa: E402
 from assembly_assist.planner.workcell import load_workcell  # noqa: E402
+from assembly_assist.ros import fetch_planner_node  # noqa: E402
 from assembly_assist.ros.fetch_planner_node import FetchPlannerNode  # noqa: E402
 from assembly_assist.ros.sim_arm_node import SimArmNode, parse_trajectory  # noqa: E402
+
+from ros_helpers import launcher, node_env  # noqa: E402
 
 RELIABLE = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
@@ -175,21 +179,6 @@ def point(positions, seconds):
     )
 
 
-def test_a_new_prediction_replaces_waiting_predicted_fetches_but_not_requests():
-    from assembly_assist.planner.fetch_queue import PREDICTED, REQUESTED, queue_fetches
-
-    queue, dropped = queue_fetches([], ['long_column', 'short_column'], PREDICTED, True)
-    queue, dropped = queue_fetches(queue, ['shelf'], REQUESTED, True)
-    assert dropped == [] and [p for p, _ in queue] == ['long_column', 'short_column', 'shelf']
-    queue, dropped = queue_fetches(queue, ['long_column'], PREDICTED, True)
-    assert dropped == ['long_column', 'short_column']
-    assert queue == [('shelf', REQUESTED), ('long_column', PREDICTED)]
-    queue, dropped = queue_fetches(queue, [], PREDICTED, True)  # NOOP: nothing next
-    assert queue == [('shelf', REQUESTED)] and dropped == ['long_column']
-    kept, dropped = queue_fetches([('shelf', PREDICTED)], ['shelf'], PREDICTED, False)
-    assert kept == [('shelf', PREDICTED), ('shelf', PREDICTED)] and dropped == []
-
-
 def test_parse_trajectory_rejects_malformed_messages():
     start = np.zeros(6)
     wrong = JointTrajectory(
@@ -317,3 +306,78 @@ def test_bad_workcell_exits_with_one_line_and_no_traceback(tmp_path):
     lines = [line for line in stderr.splitlines() if line.strip()]
     assert process.returncode == 1
     assert len(lines) == 1 and 'cannot read workcell' in lines[0] and 'Traceback' not in stderr
+
+
+class StubPlanner:
+    """A planner that raises what it is given, for the error handling of the node."""
+
+    task, parts = 'shelf_game', {'shelf': None}
+
+    def __init__(self, error):
+        self.error = error
+
+    def plan(self, part, start=None):
+        raise self.error
+
+
+@pytest.fixture
+def stub_node(monkeypatch):
+    """A FetchPlannerNode (not spinning) on a private context, whose planner is a StubPlanner."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN_ID + 1)
+    nodes = []
+
+    def make(error):
+        monkeypatch.setattr(
+            fetch_planner_node.FetchPlanner, 'from_files', lambda *args: StubPlanner(error)
+        )
+        nodes.append(FetchPlannerNode(context=context))
+        return nodes[-1]
+
+    try:
+        yield make
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_planning_error_is_a_failed_status_and_the_node_goes_on(stub_node):
+    node = stub_node(PlanningError('no way'))
+    published = []
+    node.publish_status = lambda state, part, **values: published.append((state, part, values))
+    node.queue = [('shelf', 'request'), ('shelf', 'request')]
+    node.tick()
+    node.tick()
+    assert published == [('failed', 'shelf', {'reason': 'no way'})] * 2
+    assert node.active is None and node.queue == []
+
+
+def test_a_bug_in_planning_is_not_caught(stub_node):
+    node = stub_node(ZeroDivisionError('a bug'))
+    node.queue = [('shelf', 'request')]
+    with pytest.raises(ZeroDivisionError, match='a bug'):
+        node.tick()
+
+
+@pytest.mark.parametrize(
+    'name, parameter',
+    [
+        ('sim_arm_node', 'publish_rate:=0.0'),
+        ('sim_arm_node', 'publish_rate:=1000.5'),
+        ('fetch_planner_node', 'arrival_timeout:=-1.0'),
+    ],
+)
+def test_a_parameter_out_of_its_range_is_one_line_and_exit_code_1(name, parameter):
+    result = subprocess.run(
+        [str(launcher(name)), '--ros-args', '-p', parameter],
+        env=node_env(DOMAIN_ID + 1),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        start_new_session=True,
+    )
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 1, result.stderr
+    assert len(lines) == 1 and lines[0].startswith(f'{name}: error: '), result.stderr
+    assert 'out of range' in lines[0] and parameter.split(':=')[0] in lines[0]
