@@ -16,7 +16,7 @@ import threading
 import time
 from pathlib import Path
 
-from assembly_assist.interfaces import ACTION_QOS, LATCHED_QOS, TOPICS, format_step
+from assembly_assist.interfaces import FETCH_TOPICS, QOS, TOPICS, format_step
 from assembly_assist.io.bags import CUSTOM, bag_custom_data
 from assembly_assist.io.demonstrations import load_demonstrations
 from assembly_assist.io.resources import (
@@ -131,7 +131,7 @@ def _replay(bag, rate, actual, primaries, bringup):
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     node.create_subscription(
-        String, TOPICS['prediction_topic'], on_prediction, subscriber_qos(LATCHED_QOS)
+        String, TOPICS['prediction_topic'], on_prediction, subscriber_qos(QOS['prediction_topic'])
     )
 
     def on_fetch(msg):
@@ -142,13 +142,14 @@ def _replay(bag, rate, actual, primaries, bringup):
         )
         print(f'       arm: {msg.message} {values.get("part", "")} {detail}'.rstrip(), flush=True)
 
-    node.create_subscription(DiagnosticStatus, FETCH_STATUS, on_fetch, subscriber_qos(ACTION_QOS))
+    node.create_subscription(DiagnosticStatus, FETCH_TOPICS['fetch_status_topic'], on_fetch,
+                             subscriber_qos(QOS['fetch_status_topic']))
     spinner = threading.Thread(target=executor.spin, daemon=True)
     spinner.start()
     try:
         def ready():
-            return (predictions and node.count_subscribers(FETCH_REQUEST) > 0
-                    and node.count_subscribers(TRAJECTORY) > 0)
+            return (predictions and node.count_subscribers(FETCH_TOPICS['fetch_request_topic']) > 0
+                    and node.count_subscribers(FETCH_TOPICS['trajectory_topic']) > 0)
 
         _wait(lambda: ready() or bringup.poll() is not None, 90)
         if not ready():
@@ -167,11 +168,6 @@ def _replay(bag, rate, actual, primaries, bringup):
         rclpy.try_shutdown()
         spinner.join(5)
     return predictions
-
-
-FETCH_REQUEST = '/assembly/fetch_request'
-FETCH_STATUS = '/assembly/fetch_status'
-TRAJECTORY = '/joint_trajectory_controller/joint_trajectory'
 
 
 def _wait(condition, timeout):

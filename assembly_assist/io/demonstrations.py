@@ -76,7 +76,7 @@ def read_shelf_game(path, task, rounds='fastest-5-7'):
     """Demonstrations of the shelf-game CSV of the paper's online study (Sec. VI).
 
     Rows are ``gameId, date, index, time, token, token, ...`` (index = round 1..7, time = the
-    round's completion time in seconds); see data/shelf_game/README.md.
+    round's completion time in seconds); see data/shelf_game/PROVENANCE.md.
     """
     path = Path(path)
     rows = []
