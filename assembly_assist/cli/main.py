@@ -98,6 +98,12 @@ def build_parser():
     p.add_argument('--rate', type=float, default=4.0, help='replay rate')
     p.add_argument('--work-dir', default='out/demo', help='where the model and recordings go')
 
+    p = sub.add_parser('bag', help='session bag tools')
+    bag_sub = p.add_subparsers(dest='bag_command', required=True)
+    p = bag_sub.add_parser('recover', help='rewrite unfinished bags (a recorder killed '
+                           'mid-session) into complete, indexed ones')
+    p.add_argument('bags', nargs='+', metavar='BAG', help='bag directory or MCAP file')
+
     p = sub.add_parser('bench', help='benchmarks that print numbers')
     p.add_argument('target', choices=['engine', 'ros', 'planner'])
     p.add_argument('--sizes', type=lambda s: [int(x) for x in _csv_list(s)],
@@ -115,6 +121,7 @@ COMMANDS = {
     'replay': 'assembly_assist.ros.replay:run',
     'plan': 'assembly_assist.cli.plan:run',
     'demo': 'assembly_assist.cli.demo:run',
+    'bag': 'assembly_assist.cli.bag:run',
 }
 BENCHES = {
     'engine': 'assembly_assist.bench.engine:run',

@@ -1,63 +1,70 @@
-"""rosbag2 session bags: recording infer_node sessions and reading bags back as demonstrations.
+"""rosbag2 session bags: recording infer_node sessions, reading bags back, recovering crashed ones.
 
-Plain Python on rosbags (no rclpy).
+Plain Python on the ``mcap`` library (the reference MCAP implementation) and rosbags (no rclpy).
 
-Writing (``SessionRecorder``): one bag per session, a directory with ``metadata.yaml`` and one
-MCAP file, as Jazzy's ``ros2 bag`` reads them. Messages are written unchunked, the file is
-flushed after each one and ``metadata.yaml`` is rewritten (atomically) after each one, so a
-recorder killed with SIGKILL leaves a bag readable up to its last message; a clean close adds
-the MCAP summary and footer. The metadata's ``custom_data`` records the step semantics used
+Writing (``SessionRecorder``): one bag per session, a directory with ``metadata.yaml`` (rosbag2
+version 9) and one MCAP file, as Jazzy's rosbag2 MCAP plugin writes them by default: profile
+``ros2``, ``ros2msg`` schemas, channels with ``offered_qos_profiles`` and ``topic_type_hash``
+metadata, no compression, chunk and message indexes, a summary with CRCs, and a ``rosbag2``
+metadata record whose ``serialized_metadata`` is the content of metadata.yaml. Each message is
+its own chunk, handed to the operating system as soon as it is written (the file is flushed,
+not fsync'ed, which is what survives a SIGKILL: the bytes are in the kernel), so a recorder
+killed with SIGKILL loses at most the message it was writing. ``metadata.yaml`` is written,
+atomically, when the bag opens (topics and custom_data, no messages yet) and when it closes
+(the final counts, written before the MCAP summary, so that a bag whose MCAP is complete also
+has its final metadata.yaml). It is not rewritten after each message: yaml.safe_dump and an
+atomic replace take about 3 ms, some 80 times the 40 us of writing and flushing the message;
+``recover_bag`` rebuilds the counts of a bag a crash left. A clean close writes the summary and
+footer and fsyncs both files. The metadata's ``custom_data`` records the step semantics used
 (``assembly_assist.assume_prediction_accepted``) and the topic names.
 
-Reading (``read_session_bags``): the step set before a primary action is the secondary actions
-on the secondary-action topic since the previous primary action; when there were none and the
-bag says ``assume_prediction_accepted`` (assumed true for bags without that key, the node's
-default), the last prediction on the prediction topic counts (``NOOP`` and an abstention ``''``
-count as an empty step). Inputs the node rejects are skipped the same way: undeclared tokens,
-tokens on the wrong topic, and a repeat of the last primary action (``ros2 topic pub`` at 1 Hz).
-A session ends when every primary action of the task is done, or when a primary action of the
-current session comes again (a new person, e.g. after ``/assembly/reset`` in a bag written by
-``ros2 bag record``); each session with a primary action is one demonstration.
+Reading (``bag_messages``): rosbags' Reader for complete bags (MCAP or sqlite3, ours or those of
+``ros2 bag record``); an MCAP file it cannot read because it has no summary or footer (its
+writer was killed, or it was cut short) is streamed with the mcap library up to its last whole
+record.
+
+Reading as demonstrations: ``assembly_assist.io.session_bags``.
+
+Recovering (``recover_bag``, ``assembly_assist bag recover``): an unfinished MCAP file is
+rewritten into a complete, indexed one holding every whole message, and metadata.yaml gets the
+counts; a complete bag is left untouched.
 """
 from __future__ import annotations
 
-import json
+import fcntl
+import io
 import os
 import struct
 import time
-from io import BytesIO
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from mcap.exceptions import EndOfFile, McapError
+from mcap.opcode import Opcode
+from mcap.reader import FOOTER_SIZE
+from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import LIBRARY_IDENTIFIER, MCAP0_MAGIC, CompressionType, Writer
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.errors import ReaderError
-from rosbags.rosbag2.storage_mcap import (
-    Channel,
-    Schema,
-    decompress,
-    write_channel,
-    write_record,
-    write_schema,
-    write_string,
-    write_uint16,
-    write_uint32,
-    write_uint64,
-)
 from rosbags.typesys import Stores, get_typestore
 
 from assembly_assist.interfaces import QOS
 from assembly_assist.method.demonstration import DemoError
 
 STRING = 'std_msgs/msg/String'
-MAGIC = b'\x89MCAP0\r\n'
 CUSTOM = 'assembly_assist.'
 ROLES = ('primary_action_topic', 'secondary_action_topic', 'prediction_topic')
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _STRING_HASH = _TYPESTORE.hash_rihs01(STRING)
+_STRING_MSGDEF = _TYPESTORE.generate_msgdef(STRING, ros_version=2)[0].encode()
+_LIBRARY = f'assembly_assist ({LIBRARY_IDENTIFIER})'
+_TAIL = struct.pack('<BQ', Opcode.FOOTER, FOOTER_SIZE - 9)   # how a footer record starts
 
 
 class BagError(DemoError):
-    """A bag cannot be found or read."""
+    """A bag cannot be found, read or recovered."""
 
 
 def encode_string(text):
@@ -70,164 +77,132 @@ def decode_string(data):
     return _TYPESTORE.deserialize_cdr(data, STRING).data
 
 
-# ----------------------------------------------------------------------------------- writing
+# ------------------------------------------------------------------------------ metadata.yaml
 
-def to_yaml(value, indent=''):
-    """Block YAML of nested dicts, lists, str, int and bool; strings double-quoted.
-
-    Written by hand because the metadata is rewritten after every message and yaml.dump is
-    several times slower.
-    """
-    if isinstance(value, dict) and value:
-        return ''.join(f'{indent}{key}:' + (f'\n{to_yaml(item, indent + "  ")}'
-                                            if isinstance(item, (dict, list)) and item
-                                            else f' {to_yaml(item).strip()}\n')
-                       for key, item in value.items())
-    if isinstance(value, list) and value:
-        return ''.join(f'{indent}- ' + to_yaml(item, indent + '  ')[len(indent) + 2:]
-                       for item in value)
-    if isinstance(value, bool):
-        return f'{indent}{str(value).lower()}\n'
-    if isinstance(value, int):
-        return f'{indent}{value}\n'
-    if isinstance(value, str):
-        return f'{indent}{json.dumps(value)}\n'
-    return f'{indent}{"{}" if isinstance(value, dict) else "[]"}\n'
-
+def _dump(value):
+    """Block YAML, keys in their order, as rosbag2 writes its metadata."""
+    return yaml.safe_dump(value, sort_keys=False, allow_unicode=True)
 
 
 def _offered_qos(spec):
     """A QoS table entry as rosbag2 (metadata version 9) lists offered QoS profiles."""
-    zero = {'sec': 0, 'nsec': 0}
-    return [dict(spec, deadline=zero, lifespan=zero, liveliness='automatic',
-                 liveliness_lease_duration=zero, avoid_ros_namespace_conventions=False)]
+    def zero():                                   # a dict each: no YAML aliases
+        return {'sec': 0, 'nsec': 0}
+    return [dict(spec, deadline=zero(), lifespan=zero(), liveliness='automatic',
+                 liveliness_lease_duration=zero(), avoid_ros_namespace_conventions=False)]
 
 
-def _metadata_map(items):
-    stream = BytesIO()
-    for key, value in items.items():
-        write_string(stream, key)
-        write_string(stream, value)
-    return stream.getvalue()
+@dataclass
+class _FileStats:
+    """What metadata.yaml says of one MCAP file: its topics, their message counts, its span."""
 
+    name: str
+    topics: dict = field(default_factory=dict)    # topic -> [topic_metadata, message count]
+    start: int = 0
+    end: int = 0
+
+    @property
+    def count(self):
+        return sum(count for _, count in self.topics.values())
+
+    def add(self, topic, stamp):
+        """Count one message of ``topic`` at ``stamp`` ns."""
+        self.start = min(self.start, stamp) if self.count else stamp
+        self.end = max(self.end, stamp)
+        self.topics[topic][1] += 1
+
+
+def _bag_info(files, custom):
+    """The ``rosbag2_bagfile_information`` (version 9) of a bag made of ``files`` (_FileStats)."""
+    topics = {}
+    for stats in files:
+        for name, (topic_metadata, count) in stats.topics.items():
+            topics.setdefault(name, [topic_metadata, 0])[1] += count
+    counted = [stats for stats in files if stats.count]
+    start = min((stats.start for stats in counted), default=0)
+    end = max((stats.end for stats in counted), default=0)
+    return {
+        'version': 9, 'storage_identifier': 'mcap',
+        'relative_file_paths': [stats.name for stats in files],
+        'duration': {'nanoseconds': end - start},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': sum(stats.count for stats in files),
+        'topics_with_message_count': [{'topic_metadata': topic_metadata, 'message_count': count}
+                                      for topic_metadata, count in topics.values()],
+        'compression_format': '', 'compression_mode': '',
+        'files': [{'path': stats.name,
+                   'starting_time': {'nanoseconds_since_epoch': stats.start},
+                   'duration': {'nanoseconds': stats.end - stats.start},
+                   'message_count': stats.count} for stats in files],
+        'custom_data': custom, 'ros_distro': 'jazzy'}
+
+
+def _write_metadata(bag, info, durable):
+    """Replace ``bag``'s metadata.yaml atomically (fsync'ed first if ``durable``)."""
+    temporary = bag / 'metadata.yaml.tmp'
+    with temporary.open('w', encoding='utf-8') as stream:
+        stream.write(_dump({'rosbag2_bagfile_information': info}))
+        if durable:
+            stream.flush()
+            os.fsync(stream.fileno())
+    os.replace(temporary, bag / 'metadata.yaml')
+
+
+def _close_mcap(writer, stream, info):
+    """Add the rosbag2 metadata record, the summary and the footer; fsync and close ``stream``."""
+    try:
+        writer.add_metadata('rosbag2', {'serialized_metadata': _dump(info).strip()})
+        writer.finish()
+        stream.flush()
+        os.fsync(stream.fileno())
+    finally:
+        stream.close()
+
+
+# ----------------------------------------------------------------------------------- writing
 
 class _SessionBag:
-    """One bag of String topics, written so that it stays readable if the writer is killed."""
+    """One bag of String topics, written so that a killed writer loses at most one message."""
 
     def __init__(self, path, topics, custom):
         self.path = Path(path)
         self.path.mkdir(parents=True)
-        self.file = self.path / f'{self.path.name}_0.mcap'
-        self.topics = topics                      # role -> topic name, in channel order
         self.custom = custom
-        self.channel = {role: index + 1 for index, role in enumerate(topics)}
-        self.counts = dict.fromkeys(topics, 0)
-        self.start = self.end = 0
-        msgdef, _ = _TYPESTORE.generate_msgdef(STRING, ros_version=2)
-        self.schemas = [Schema(1, STRING, 'ros2msg', msgdef)]
-        self.channels = [Channel(self.channel[role], STRING, name, 'cdr', _metadata_map({
-            'offered_qos_profiles': to_yaml(_offered_qos(QOS[role])),
-            'topic_type_hash': _STRING_HASH}))
-            for role, name in topics.items()]
-        self.stream = self.file.open('xb')
-        self.stream.write(MAGIC)
-        header = BytesIO()
-        write_string(header, 'ros2')
-        write_string(header, 'assembly_assist')
-        write_record(self.stream, 0x01, header)
-        for schema in self.schemas:
-            write_schema(self.stream, schema)
-        for channel in self.channels:
-            write_channel(self.stream, channel, self.schemas)
-        self._commit()
+        file = self.path / f'{self.path.name}_0.mcap'
+        self.stats = _FileStats(file.name)
+        self.topics = topics                      # role -> topic name
+        self.stream = file.open('xb')
+        # Held while the file is written (the kernel lets go of it when the process dies), so
+        # that recovery leaves alone the bag of a recorder that is still running.
+        fcntl.flock(self.stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        self.writer = Writer(self.stream, compression=CompressionType.NONE)
+        self.writer.start('ros2', _LIBRARY)
+        schema = self.writer.register_schema(STRING, 'ros2msg', _STRING_MSGDEF)
+        self.channel = {}
+        for role, name in topics.items():
+            qos = _offered_qos(QOS[role])
+            self.stats.topics[name] = [{'name': name, 'type': STRING,
+                                        'serialization_format': 'cdr',
+                                        'offered_qos_profiles': qos,
+                                        'type_description_hash': _STRING_HASH}, 0]
+            self.channel[role] = self.writer.register_channel(name, 'cdr', schema, {
+                'offered_qos_profiles': _dump(qos).strip(), 'topic_type_hash': _STRING_HASH})
+        self.stream.flush()
+        _write_metadata(self.path, _bag_info([self.stats], custom), durable=False)
 
     def write(self, role, text, stamp):
         """Append one message (``stamp`` in ns, raised to keep the log in time order)."""
-        stamp = max(stamp, self.end)
-        self.start = self.start or stamp
-        self.end = stamp
-        record = BytesIO()
-        write_uint16(record, self.channel[role])
-        write_uint32(record, sum(self.counts.values()))
-        write_uint64(record, stamp)
-        write_uint64(record, stamp)
-        record.write(encode_string(text))
-        write_record(self.stream, 0x05, record)
-        self.counts[role] += 1
-        self._commit()
+        stamp = max(stamp, self.stats.end)
+        self.writer.add_message(self.channel[role], stamp, encode_string(text), stamp,
+                                sequence=self.stats.count)
+        self.writer.flush()                       # the message's chunk, handed to the kernel
+        self.stats.add(self.topics[role], stamp)
 
     def close(self):
-        """Write the MCAP summary and footer and the final metadata."""
-        end = BytesIO()
-        write_uint32(end, 0)
-        write_record(self.stream, 0x0F, end)
-        summary_start = self.stream.tell()
-        for schema in self.schemas:
-            write_schema(self.stream, schema)
-        channel_start = self.stream.tell()
-        for channel in self.channels:
-            write_channel(self.stream, channel, self.schemas)
-        statistics_start = self.stream.tell()
-        write_record(self.stream, 0x0B, self._statistics())
-        offsets_start = self.stream.tell()
-        for opcode, start, stop in ((0x03, summary_start, channel_start),
-                                    (0x04, channel_start, statistics_start),
-                                    (0x0B, statistics_start, offsets_start)):
-            offset = BytesIO()
-            offset.write(bytes([opcode]))
-            write_uint64(offset, start)
-            write_uint64(offset, stop - start)
-            write_record(self.stream, 0x0E, offset)
-        footer = BytesIO()
-        write_uint64(footer, summary_start)
-        write_uint64(footer, offsets_start)
-        write_uint32(footer, 0)
-        write_record(self.stream, 0x02, footer)
-        self.stream.write(MAGIC)
-        self.stream.close()
-        self._write_metadata()
-
-    def _statistics(self):
-        record = BytesIO()
-        write_uint64(record, sum(self.counts.values()))
-        write_uint16(record, len(self.schemas))
-        write_uint32(record, len(self.channels))
-        for _ in range(3):                        # attachments, metadata, chunks
-            write_uint32(record, 0)
-        write_uint64(record, self.start)
-        write_uint64(record, self.end)
-        write_uint32(record, 10 * len(self.counts))
-        for role, count in self.counts.items():
-            write_uint16(record, self.channel[role])
-            write_uint64(record, count)
-        return record
-
-    def _commit(self):
-        self.stream.flush()
-        self._write_metadata()
-
-    def _write_metadata(self):
-        count = sum(self.counts.values())
-        duration = {'nanoseconds': self.end - self.start}
-        start = {'nanoseconds_since_epoch': self.start}
-        info = {
-            'version': 9, 'storage_identifier': 'mcap',
-            'relative_file_paths': [self.file.name],
-            'duration': duration, 'starting_time': start, 'message_count': count,
-            'topics_with_message_count': [
-                {'topic_metadata': {'name': name, 'type': STRING, 'serialization_format': 'cdr',
-                                    'offered_qos_profiles': _offered_qos(QOS[role]),
-                                    'type_description_hash': _STRING_HASH},
-                 'message_count': self.counts[role]}
-                for role, name in self.topics.items()],
-            'compression_format': '', 'compression_mode': '',
-            'files': [{'path': self.file.name, 'starting_time': start, 'duration': duration,
-                       'message_count': count}],
-            'custom_data': self.custom, 'ros_distro': 'jazzy'}
-        text = to_yaml({'rosbag2_bagfile_information': info})
-        temporary = self.path / 'metadata.yaml.tmp'
-        temporary.write_text(text)
-        os.replace(temporary, self.path / 'metadata.yaml')
+        """Write the final metadata.yaml, then the MCAP summary and footer."""
+        info = _bag_info([self.stats], self.custom)
+        _write_metadata(self.path, info, durable=True)
+        _close_mcap(self.writer, self.stream, info)
 
 
 class SessionRecorder:
@@ -250,6 +225,7 @@ class SessionRecorder:
         self.bags = []
         self._bag = None
         self._opening = None
+        encode_string('')           # rosbags builds its CDR code now (0.1 s), not in a callback
 
     def new_session(self, prediction, stamp):
         """Close the current bag; the next session opens with ``prediction``."""
@@ -270,7 +246,7 @@ class SessionRecorder:
 
         The bag is let go before its summary is written: if a Ctrl-C interrupts the writing, a
         second close does nothing and the bag is left as a killed recorder leaves it (readable
-        up to its last message).
+        up to its last message, and ``recover_bag`` completes it).
         """
         bag, self._bag = self._bag, None
         if bag is not None:
@@ -319,8 +295,8 @@ def bag_custom_data(bag):
 def bag_messages(bag, topics=None):
     """[(topic, msgtype, timestamp ns, CDR bytes)] of one bag (all topics, or ``topics``).
 
-    Read with rosbags; an MCAP file cut short (no summary or footer, e.g. its writer was
-    killed) is scanned instead, up to its last whole record.
+    Read with rosbags; an MCAP file it cannot read (no summary or footer, e.g. its writer was
+    killed) is streamed instead, up to its last whole record.
     """
     bag = Path(bag)
     try:
@@ -332,54 +308,200 @@ def bag_messages(bag, topics=None):
         files = [bag] if bag.suffix == '.mcap' else sorted(bag.glob('*.mcap'))
         if not files:
             raise BagError(f'{bag}: cannot read bag ({error})') from None
-    return [message for file in files for message in _scan_mcap(file)
-            if topics is None or message[0] in topics]
-
-
-def _scan_mcap(path):
-    """Messages of an MCAP file in file order, up to its last whole record."""
-    try:
-        data = path.read_bytes()
-    except OSError as error:
-        raise BagError(f'{path}: cannot read ({error.strerror})') from None
-    if not data.startswith(MAGIC):
-        raise BagError(f'{path}: not an MCAP file')
-    schemas, channels, messages = {}, {}, []
-    try:
-        _scan_records(data, len(MAGIC), schemas, channels, messages)
-    except (struct.error, UnicodeDecodeError, ReaderError) as error:
-        raise BagError(f'{path}: corrupt MCAP record ({error})') from None
+    messages = []
+    for file in files:
+        types, channels = {}, {}
+        for record in _read_mcap(file)[0]:
+            if isinstance(record, Schema):
+                types[record.id] = record.name
+            elif isinstance(record, Channel):
+                channels[record.id] = (record.topic, types.get(record.schema_id, ''))
+            elif isinstance(record, Message) and record.channel_id in channels:
+                topic, msgtype = channels[record.channel_id]
+                if topics is None or topic in topics:
+                    messages.append((topic, msgtype, record.log_time, record.data))
     return messages
 
 
-def _scan_records(data, position, schemas, channels, messages):
-    while position + 9 <= len(data):
-        opcode = data[position]
-        (length,) = struct.unpack_from('<Q', data, position + 1)
-        body = data[position + 9:position + 9 + length]
-        if len(body) < length or opcode in (0x02, 0x0F):   # cut short, or end of data
-            return
-        position += 9 + length
-        if opcode == 0x03:
-            (schema_id,) = struct.unpack_from('<H', body)
-            schemas[schema_id] = _string(body, 2)[0]
-        elif opcode == 0x04:
-            channel_id, schema_id = struct.unpack_from('<HH', body)
-            topic, _ = _string(body, 4)
-            channels[channel_id] = (topic, schemas.get(schema_id, ''))
-        elif opcode == 0x05:
-            channel_id, _, stamp = struct.unpack_from('<HIQ', body)
-            if channel_id in channels:
-                messages.append((*channels[channel_id], stamp, bytes(body[22:])))
-        elif opcode == 0x06:
-            size, crc = struct.unpack_from('<QI', body, 16)
-            compression, offset = _string(body, 28)
-            (compressed,) = struct.unpack_from('<Q', body, offset)
-            chunk = decompress(body[offset + 8:offset + 8 + compressed], compression, size, crc)
-            _scan_records(chunk, 0, schemas, channels, messages)
+def _read_mcap(path):
+    """(records, end of the last whole one) of an MCAP file, streamed in file order.
+
+    Chunks are checked against their CRCs and broken up into their records; a file cut short
+    (e.g. its writer was killed) ends at its last whole record.
+    """
+    try:
+        stream = path.open('rb')
+    except OSError as error:
+        raise BagError(f'{path}: cannot read ({error.strerror})') from None
+    records, end = [], 0
+    with stream:
+        if stream.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
+            raise BagError(f'{path}: not an MCAP file')
+        stream.seek(0)
+        try:
+            for record in StreamReader(stream, validate_crcs=True).records:
+                records.append(record)
+                end = stream.tell()
+            end = stream.tell()                   # and the closing magic
+        except (EndOfFile, struct.error, UnicodeDecodeError):
+            pass                                  # cut short: the last record is not whole
+        except (McapError, ValueError) as error:  # a CRC mismatch is a ValueError
+            raise BagError(f'{path}: corrupt MCAP record ({error})') from None
+    return records, end
 
 
-def _string(body, offset):
-    (length,) = struct.unpack_from('<I', body, offset)
-    end = offset + 4 + length
-    return bytes(body[offset + 4:end]).decode(), end
+# -------------------------------------------------------------------------------- recovering
+
+@dataclass(frozen=True)
+class Recovery:
+    """What ``recover_bag`` did to one bag (``error``: why it could not, in recover_unfinished)."""
+
+    bag: Path
+    recovered: bool = False         # False: complete (left untouched) or failed
+    messages: int = 0               # whole messages in the recovered bag
+    dropped: int = 0                # bytes of the record cut short, left out
+    error: str = ''
+
+    def __str__(self):
+        if self.error:
+            return f'{self.bag}: not recovered: {self.error}'
+        if not self.recovered:
+            return f'{self.bag}: complete, left untouched'
+        dropped = (f'{self.dropped} bytes of a cut record dropped' if self.dropped
+                   else 'nothing dropped')
+        return f'{self.bag}: recovered, {self.messages} messages kept, {dropped}'
+
+
+def recover_bag(path):
+    """Rewrite an unfinished bag into a complete, indexed one; its Recovery.
+
+    ``path`` is a bag directory, or an MCAP file on its own (a bag directory's metadata.yaml is
+    only rewritten when the directory is given). Every MCAP file without its footer (a killed
+    recorder, a file cut short) is rewritten, atomically, with every whole message, schema,
+    channel, attachment and metadata record it holds, chunk and message indexes, a summary with
+    CRCs and a fresh ``rosbag2`` metadata record; a bag directory gets a metadata.yaml with the
+    message counts, keeping the custom_data of the one it had. A bag whose MCAP files are all
+    complete is not touched.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such bag or directory')
+    files = [path] if path.is_file() else sorted(path.glob('*.mcap'))
+    if not files:
+        raise BagError(f'{path}: no MCAP file to recover')
+    finished = {file: _finished(file) for file in files}
+    if all(finished.values()):
+        return Recovery(path)
+    busy = [file.name for file in files if not finished[file] and _being_written(file)]
+    if busy:
+        raise BagError(f'{path}: {", ".join(busy)} is being written by a running recorder')
+    contents = {file: _read_mcap(file) for file in files}
+    stats = [_file_stats(file.name, contents[file][0]) for file in files]
+    info = _bag_info(stats, bag_custom_data(path) if path.is_dir() else {})
+    dropped = sum(file.stat().st_size - contents[file][1] for file in files
+                  if not finished[file])
+    try:
+        for file in files:
+            if not finished[file]:
+                _rewrite_mcap(file, contents[file][0], info)
+        if path.is_dir():
+            _write_metadata(path, info, durable=True)
+    except OSError as error:
+        raise BagError(f'{path}: cannot write the recovered bag ({error})') from None
+    return Recovery(path, True, info['message_count'], dropped)
+
+
+def recover_unfinished(directory):
+    """Recover every unfinished bag directly inside ``directory``; their Recovery reports.
+
+    Complete bags are left out; a bag that cannot be recovered is reported with its error
+    rather than stopping the others. A missing directory has nothing to recover.
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    reports = []
+    for bag in sorted(p for p in directory.iterdir() if p.is_dir() and any(p.glob('*.mcap'))):
+        try:
+            report = recover_bag(bag)
+        except BagError as error:
+            report = Recovery(bag, error=str(error))
+        if report.recovered or report.error:
+            reports.append(report)
+    return reports
+
+
+def _being_written(path):
+    """Whether a recorder that is still running holds the lock of an MCAP file."""
+    with path.open('rb') as stream:
+        try:
+            fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(stream, fcntl.LOCK_UN)
+    return False
+
+
+def _finished(path):
+    """Whether an MCAP file ends with its footer and closing magic (its writer closed it)."""
+    try:
+        with path.open('rb') as stream:
+            head = stream.read(len(MCAP0_MAGIC))
+            size = stream.seek(0, io.SEEK_END)
+            stream.seek(max(0, size - FOOTER_SIZE - len(MCAP0_MAGIC)))
+            tail = stream.read()
+    except OSError as error:
+        raise BagError(f'{path}: cannot read ({error.strerror})') from None
+    if head != MCAP0_MAGIC:
+        raise BagError(f'{path}: not an MCAP file')
+    return (size >= 2 * len(MCAP0_MAGIC) + FOOTER_SIZE and tail.startswith(_TAIL)
+            and tail.endswith(MCAP0_MAGIC))
+
+
+def _file_stats(name, records):
+    """The _FileStats of an MCAP file's records."""
+    stats, types, topics = _FileStats(name), {}, {}
+    for record in records:
+        if isinstance(record, Schema):
+            types[record.id] = record.name
+        elif isinstance(record, Channel) and record.id not in topics:
+            topics[record.id] = record.topic
+            try:
+                qos = yaml.safe_load(record.metadata.get('offered_qos_profiles', '')) or []
+            except yaml.YAMLError:
+                qos = []
+            stats.topics.setdefault(record.topic, [{
+                'name': record.topic, 'type': types.get(record.schema_id, ''),
+                'serialization_format': record.message_encoding, 'offered_qos_profiles': qos,
+                'type_description_hash': record.metadata.get('topic_type_hash', '')}, 0])
+        elif isinstance(record, Message) and record.channel_id in topics:
+            stats.add(topics[record.channel_id], record.log_time)
+    return stats
+
+
+def _rewrite_mcap(file, records, info):
+    """Replace ``file`` by a complete MCAP file of ``records`` and the bag's ``info``."""
+    header = next((r for r in records if isinstance(r, Header)), Header('ros2', _LIBRARY))
+    temporary = file.with_name(file.name + '.recovering')
+    stream = temporary.open('wb')
+    writer = Writer(stream, compression=CompressionType.NONE)
+    writer.start(header.profile, header.library)
+    schemas, channels = {0: 0}, {}
+    for record in records:
+        if isinstance(record, Schema) and record.id not in schemas:
+            schemas[record.id] = writer.register_schema(record.name, record.encoding,
+                                                        record.data)
+        elif isinstance(record, Channel) and record.id not in channels:
+            channels[record.id] = writer.register_channel(
+                record.topic, record.message_encoding, schemas.get(record.schema_id, 0),
+                record.metadata)
+        elif isinstance(record, Message) and record.channel_id in channels:
+            writer.add_message(channels[record.channel_id], record.log_time, record.data,
+                               record.publish_time, record.sequence)
+        elif isinstance(record, Attachment):
+            writer.add_attachment(record.create_time, record.log_time, record.name,
+                                  record.media_type, record.data)
+        elif isinstance(record, Metadata) and record.name != 'rosbag2':
+            writer.add_metadata(record.name, record.metadata)
+    _close_mcap(writer, stream, info)
+    os.replace(temporary, file)

@@ -4,8 +4,9 @@ A thin shell around ``OnlineSession`` (assembly_assist.method.session), which ow
 what is accepted and what a step is: this node turns messages into ``session.add`` calls,
 publishes the predicted next step (latched) after every primary action and a DiagnosticStatus
 after every input, offers the reset service, records each session as a rosbag2 bag when
-``record_dir`` is set, and lets ``confidence_threshold`` and ``assume_prediction_accepted``
-change live (``ros2 param set``); the other parameters are read-only.
+``record_dir`` is set (completing at start the bags a killed node left there), and lets
+``confidence_threshold`` and ``assume_prediction_accepted`` change live (``ros2 param set``);
+the other parameters are read-only.
 """
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from assembly_assist.interfaces import QOS, RESET_SERVICE, TOPICS
-from assembly_assist.io.bags import SessionRecorder
+from assembly_assist.io.bags import SessionRecorder, recover_unfinished
 from assembly_assist.io.model_file import ModelError, load_model
 from assembly_assist.io.resources import SHELF_GAME_MODEL, bundled_path
 from assembly_assist.method.session import (
@@ -68,6 +69,7 @@ class InferNode(Node):
         self.topics = {key: p[key] for key in TOPICS}
         self.recorder = None
         if p['record_dir']:
+            self._recover(p['record_dir'])
             self.recorder = SessionRecorder(p['record_dir'], self.topics, {
                 'task': model.task.name, 'model': p['model'], 'seed': p['seed'],
                 'assume_prediction_accepted': str(p['assume_prediction_accepted']).lower(),
@@ -143,6 +145,14 @@ class InferNode(Node):
                         "the current session's bag records the value it started with")
             self.get_logger().info(f'{parameter.name} set to {parameter.value}')
         return SetParametersResult(successful=True)
+
+    def _recover(self, record_dir: str) -> None:
+        """Complete the bags that a node killed while recording left in ``record_dir``."""
+        for report in recover_unfinished(record_dir):
+            if report.error:
+                self.get_logger().warning(str(report))
+            else:
+                self.get_logger().info(str(report))
 
     def destroy_node(self):
         """Finish the current bag, then destroy the node."""

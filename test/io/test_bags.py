@@ -4,39 +4,97 @@ import os
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import signal  # noqa: E402
+import struct  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import textwrap  # noqa: E402
 
 import pytest  # noqa: E402
+import yaml  # noqa: E402
+from mcap.exceptions import EndOfFile  # noqa: E402
+from mcap.reader import SeekingReader, make_reader  # noqa: E402
+from mcap.records import Chunk  # noqa: E402
+from mcap.stream_reader import StreamReader  # noqa: E402
+from mcap.writer import Writer as McapWriter  # noqa: E402
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from rosbags.rosbag2.errors import ReaderError  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
 from assembly_assist.interfaces import TOPICS  # noqa: E402
-from assembly_assist.io.bags import BagError, bag_messages, decode_string
+from assembly_assist.io.bags import (
+    BagError,
+    SessionRecorder,
+    bag_messages,
+    decode_string,
+    recover_bag,
+    recover_unfinished,
+)
 from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
 from assembly_assist.io.session_bags import read_session_bags
+from assembly_assist.method.model import train
 
+from helpers import ROOT
 from helpers import record_session as record
 
-DOMAIN_ID = 72
 PRIMARY, SECONDARY, PREDICTION = (TOPICS[k] for k in (
     'primary_action_topic', 'secondary_action_topic', 'prediction_topic'))
+BUNDLED = ROOT / 'data/sessions/shelf_game_13433'
 
 
-def test_recorded_session_is_a_valid_bag_and_a_demonstration(tmp_path, task, held_out):
+def check_complete(bag, count):
+    """Check ``bag`` is complete and indexed, as both readers see it; its [(topic, text)]."""
+    [mcap] = bag.glob('*.mcap')
+    with mcap.open('rb') as stream:
+        reader = make_reader(stream, validate_crcs=True)
+        assert isinstance(reader, SeekingReader)
+        assert reader.get_header().profile == 'ros2'
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == count
+        assert summary.chunk_indexes, 'no chunk index in the summary'
+        assert all(index.message_index_offsets for index in summary.chunk_indexes), \
+            'a chunk without message indexes'
+        assert {s.encoding for s in summary.schemas.values()} == {'ros2msg'}
+        assert all({'offered_qos_profiles', 'topic_type_hash'} <= set(c.metadata)
+                   for c in summary.channels.values())
+        texts = [(channel.topic, decode_string(message.data))
+                 for _, channel, message in reader.iter_messages(log_time_order=False)]
+        [record] = [m for m in reader.iter_metadata() if m.name == 'rosbag2']
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert yaml.safe_load(record.metadata['serialized_metadata']) == info
+    assert info['version'] == 9 and info['message_count'] == count
+    assert sum(t['message_count'] for t in info['topics_with_message_count']) == count
+    with Reader(bag) as reader:                # rosbags: through metadata.yaml
+        assert reader.message_count == count and reader.ros_distro == 'jazzy'
+        assert [(c.topic, decode_string(d)) for c, _, d in reader.messages()] == texts
+    return texts
+
+
+def test_recorded_session_is_a_valid_bag_and_a_demonstration(tmp_path, task, held_out, demos):
     messages = [('x', 'long_column,short_column')]
     messages += [('p' if task.is_primary(t) else 's', t) for t in held_out.tokens]
     bag = record(tmp_path, messages, assume_prediction_accepted='false')
     assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', f'{bag.name}_0.mcap']
-    with Reader(bag) as reader:        # the complete MCAP has its summary: rosbags reads it
-        assert reader.message_count == len(messages)
-        got = [(c.topic, decode_string(d)) for c, _, d in reader.messages()]
+    got = check_complete(bag, len(messages))
     assert got[0] == (PREDICTION, 'long_column,short_column')
     assert [t for _, t in got[1:]] == list(held_out.tokens)
+    custom = yaml.safe_load((bag / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information']['custom_data']
+    assert custom['assembly_assist.assume_prediction_accepted'] == 'false'
     [demo] = read_session_bags(bag, task)
     assert demo.tokens == held_out.tokens and demo.meta['complete']
+    assert train(task, demos + [demo]).task.name == 'shelf_game'
+
+
+def record_ends(path):
+    """[(record type, offset where it ends)] of the top-level records of an MCAP file."""
+    ends = []
+    with path.open('rb') as stream:
+        try:
+            for record in StreamReader(stream, emit_chunks=True).records:
+                ends.append((type(record), stream.tell()))
+        except (EndOfFile, struct.error):      # cut short
+            pass
+    return ends
 
 
 def test_bag_cut_short_is_read_up_to_its_last_message(tmp_path, task):
@@ -48,34 +106,155 @@ def test_bag_cut_short_is_read_up_to_its_last_message(tmp_path, task):
             list(reader.messages())
     assert read_session_bags(bag, task)[0].tokens == ('lr_left', 'cl', 'shelf', 'cr')
     data = mcap.read_bytes()
-    mcap.write_bytes(data[:-5])                     # the last record cut in the middle
+    mcap.write_bytes(data[:-5])         # the last record (the last chunk's index) cut short
+    assert read_session_bags(bag, task)[0].tokens == ('lr_left', 'cl', 'shelf', 'cr')
+    chunks = [end for kind, end in record_ends(mcap) if kind is Chunk]
+    assert len(chunks) == len(messages)             # one chunk per message
+    mcap.write_bytes(data[:chunks[-1] - 5])         # the last message cut in the middle
+    assert read_session_bags(bag, task)[0].tokens == ('lr_left', 'cl')
+    whole = record_ends(mcap)[-1][1]                # the message index before the cut chunk
+    report = recover_bag(bag)
+    assert report.recovered and report.messages == 4
+    assert report.dropped == chunks[-1] - 5 - whole > 0
+    check_complete(bag, 4)
     assert read_session_bags(bag, task)[0].tokens == ('lr_left', 'cl')
 
 
-def test_sigkilled_recorder_leaves_a_trainable_bag(tmp_path, task, demos):
-    script = textwrap.dedent(f'''
-        import sys, time
-        from assembly_assist.io.bags import SessionRecorder
-        from assembly_assist.interfaces import TOPICS
-        recorder = SessionRecorder({str(tmp_path)!r}, TOPICS, {{'task': 'shelf_game'}})
-        recorder.new_session('NOOP', time.time_ns())
-        for token in ['cl', 'cr', 's1l']:
-            recorder.record('primary_action_topic', token, time.time_ns())
-            print(token, flush=True)
-        time.sleep(60)
-    ''')
-    proc = subprocess.Popen([sys.executable, '-c', script], stdout=subprocess.PIPE, text=True,
-                            start_new_session=True)
+RECORDER = '''
+import sys, time
+from assembly_assist.io.bags import SessionRecorder
+from assembly_assist.interfaces import TOPICS
+recorder = SessionRecorder(sys.argv[1], TOPICS, {'task': 'shelf_game'})
+recorder.new_session('NOOP', time.time_ns())
+if sys.argv[2] == 'idle':                  # killed while waiting for the next input
+    for token in ['cl', 'cr', 's1l']:
+        recorder.record('primary_action_topic', token, time.time_ns())
+        print(token, flush=True)
+    time.sleep(60)
+else:                                      # killed while writing, anywhere in a message
+    for number in range(10**9):
+        recorder.record('secondary_action_topic', f'sf{number % 2 + 1}', time.time_ns())
+        print(number, flush=True)
+'''
+
+
+def kill_recorder(directory, mode, lines):
+    """Run a recorder in a subprocess and SIGKILL it once it printed ``lines`` lines."""
+    proc = subprocess.Popen([sys.executable, '-c', textwrap.dedent(RECORDER), str(directory),
+                             mode], stdout=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        assert [proc.stdout.readline().strip() for _ in range(3)] == ['cl', 'cr', 's1l']
+        printed = [proc.stdout.readline().strip() for _ in range(lines)]
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(10)
         proc.stdout.close()
+    return printed
+
+
+def test_sigkilled_recorder_leaves_a_bag_that_trains_and_recovers(tmp_path, task, demos):
+    assert kill_recorder(tmp_path, 'idle', 3) == ['cl', 'cr', 's1l']
+    [bag] = tmp_path.iterdir()
+    with pytest.raises(ReaderError):            # no summary: rosbags cannot read it as it is
+        with Reader(bag) as reader:
+            list(reader.messages())
     [demo] = load_demonstrations([tmp_path], task)
     assert demo.tokens == ('cl', 'cr', 's1l') and not demo.meta['complete']
-    from assembly_assist.method.model import train
     assert train(task, demos + [demo]).task.name == 'shelf_game'
+
+    [report] = recover_unfinished(tmp_path)
+    assert report.bag == bag and report.recovered and report.messages == 4
+    assert report.dropped == 0 and 'recovered, 4 messages kept' in str(report)
+    assert check_complete(bag, 4) == [(PREDICTION, 'NOOP')] + [
+        (PRIMARY, t) for t in ('cl', 'cr', 's1l')]
+    custom = yaml.safe_load((bag / 'metadata.yaml').read_text())[
+        'rosbag2_bagfile_information']['custom_data']
+    assert custom['assembly_assist.task'] == 'shelf_game'
+    assert custom['assembly_assist.primary_action_topic'] == PRIMARY
+    [again] = load_demonstrations([tmp_path], task)
+    assert again.tokens == demo.tokens
+    assert train(task, demos + [again]).task.name == 'shelf_game'
+
+    files = {p: p.read_bytes() for p in bag.iterdir()}
+    assert not recover_bag(bag).recovered and recover_unfinished(tmp_path) == []
+    assert {p: p.read_bytes() for p in bag.iterdir()} == files
+
+
+def test_recorder_killed_while_writing_loses_at_most_that_message(tmp_path):
+    printed = kill_recorder(tmp_path, 'busy', 300)
+    [bag] = tmp_path.iterdir()
+    before = bag_messages(bag)                 # streamed up to the last whole message
+    report = recover_bag(bag)
+    assert report.recovered and report.messages == len(before) >= 1 + len(printed)
+    texts = check_complete(bag, report.messages)
+    assert texts[0] == (PREDICTION, 'NOOP')
+    assert texts[1:] == [(SECONDARY, f'sf{n % 2 + 1}') for n in range(len(texts) - 1)]
+
+
+def test_ctrl_c_while_closing_leaves_a_bag_to_recover(tmp_path, monkeypatch):
+    recorder = SessionRecorder(tmp_path, TOPICS, {'task': 'shelf_game'})
+    recorder.new_session('NOOP', 1000)
+    recorder.record('primary_action_topic', 'cl', 2000)
+
+    def interrupted(writer):
+        raise KeyboardInterrupt
+    with monkeypatch.context() as patch:
+        patch.setattr(McapWriter, 'finish', interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            recorder.close()
+        recorder.close()                        # the bag was let go: nothing left to do
+    [bag] = recorder.bags
+    assert [decode_string(m[3]) for m in bag_messages(bag)] == ['NOOP', 'cl']
+    report = recover_bag(bag)
+    assert report.recovered and report.messages == 2
+    check_complete(bag, 2)
+
+
+def test_recover_leaves_complete_bags_alone_and_rejects_junk(tmp_path):
+    complete = record(tmp_path / 'a', [('x', 'NOOP'), ('p', 'cl')])
+    unfinished = record(tmp_path / 'a', [('x', 'NOOP'), ('p', 'cl'), ('p', 'cr')], close=False)
+    (tmp_path / 'a' / 'junk').mkdir()
+    (tmp_path / 'a' / 'junk' / 'junk.mcap').write_bytes(b'not an mcap file')
+    files = {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in complete.iterdir()}
+    report = recover_bag(complete)
+    assert not report.recovered and str(report) == f'{complete}: complete, left untouched'
+    assert {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in complete.iterdir()} == files
+    reports = recover_unfinished(tmp_path / 'a')
+    assert [(r.bag.name, r.recovered, r.messages) for r in reports] == [
+        ('junk', False, 0), (unfinished.name, True, 3)]
+    assert 'not an MCAP file' in reports[0].error
+    check_complete(unfinished, 3)
+    with pytest.raises(BagError, match='not an MCAP file'):
+        recover_bag(tmp_path / 'a' / 'junk')
+    with pytest.raises(BagError, match='no such bag'):
+        recover_bag(tmp_path / 'missing')
+    assert recover_unfinished(tmp_path / 'missing') == []
+
+
+def test_cli_recovers_bags_one_line_each(tmp_path):
+    unfinished = record(tmp_path, [('x', 'NOOP'), ('p', 'cl')], close=False)
+    complete = record(tmp_path, [('x', 'NOOP'), ('p', 'cr')])
+    command = [sys.executable, '-m', 'assembly_assist.cli.main', 'bag', 'recover']
+    result = subprocess.run(command + [str(unfinished), str(complete), str(tmp_path / 'nope')],
+                            capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert result.returncode == 1
+    assert result.stdout.splitlines() == [
+        f'{unfinished}: recovered, 2 messages kept, nothing dropped',
+        f'{complete}: complete, left untouched']
+    assert result.stderr.splitlines() == [
+        f'assembly_assist bag: error: {tmp_path / "nope"}: no such bag or directory']
+    check_complete(unfinished, 2)
+    result = subprocess.run(command + [str(unfinished)], capture_output=True, text=True,
+                            timeout=60, cwd=ROOT)
+    assert result.returncode == 0 and result.stderr == ''
+    assert result.stdout == f'{unfinished}: complete, left untouched\n'
+
+
+def test_bundled_session_is_a_complete_indexed_bag(task, held_out):
+    texts = check_complete(BUNDLED, 34)
+    assert texts[0] == (PREDICTION, 'long_column,short_column')
+    assert [t for topic, t in texts if topic != PREDICTION] == list(held_out.tokens)
+    assert read_session_bags(BUNDLED, task)[0].tokens == held_out.tokens
+    assert not recover_bag(BUNDLED).recovered
 
 
 @pytest.mark.parametrize('storage', [StoragePlugin.SQLITE3, StoragePlugin.MCAP])
@@ -100,6 +279,18 @@ def test_rosbag2_bag_with_several_people(tmp_path, task, storage):
     assert [d.tokens for d in demos] == [tuple(first), tuple(second)]
     assert [d.user for d in demos] == ['recorded-1', 'recorded-2']
     assert len(bag_messages(bag, {'/chatter'})) == len(first + second) + 1
+    if storage == StoragePlugin.MCAP:          # its writer killed while writing the summary
+        [mcap] = bag.glob('*.mcap')
+        data = mcap.read_bytes()
+        mcap.write_bytes(data[:-60])
+        (bag / 'metadata.yaml').unlink()       # ros2 bag record writes it at the end
+        assert [d.tokens for d in read_session_bags(bag, task)] == [tuple(first), tuple(second)]
+        report = recover_bag(bag)
+        assert report.recovered and report.messages == 2 * (len(first + second) + 1)
+        with Reader(bag) as reader:
+            assert reader.message_count == report.messages
+            assert {c.topic: c.msgcount for c in reader.connections}['/chatter'] == 8
+        assert [d.tokens for d in read_session_bags(bag, task)] == [tuple(first), tuple(second)]
 
 
 def test_unreadable_or_foreign_bags_fail_clearly(tmp_path, task):
@@ -115,3 +306,16 @@ def test_unreadable_or_foreign_bags_fail_clearly(tmp_path, task):
     (tmp_path / 'junk' / 'junk.mcap').write_bytes(b'not an mcap file')
     with pytest.raises(BagError, match='not an MCAP file'):
         read_session_bags(tmp_path / 'junk', task)
+
+
+def test_the_bag_of_a_running_recorder_is_not_recovered(tmp_path):
+    recorder = SessionRecorder(tmp_path, TOPICS, {'task': 'shelf_game'})
+    recorder.new_session('NOOP', 1000)
+    recorder.record('primary_action_topic', 'cl', 2000)
+    [bag] = recorder.bags
+    with pytest.raises(BagError, match='being written by a running recorder'):
+        recover_bag(bag)
+    [report] = recover_unfinished(tmp_path)
+    assert not report.recovered and 'running recorder' in report.error
+    recorder.close()
+    assert recover_unfinished(tmp_path) == []

@@ -10,7 +10,8 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 import pytest  # noqa: E402
-from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
+from mcap.reader import SeekingReader, make_reader
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
 from assembly_assist.interfaces import TOPICS  # noqa: E402
@@ -163,6 +164,19 @@ def test_sigkill_mid_session_leaves_a_bag_to_train_on(start_node, probe, model, 
                     str(tmp_path / 'bags'), '--out', str(out)], check=True, timeout=120)
     users = [d['user'] for d in json.loads(out.read_text())['demonstrations']]
     assert len(users) == len(demos) + 1 and demo.user in users
+    # A node started on the same record_dir completes the killed node's bag first.
+    again = start_node('--ros-args', '-p', f'model:={model_path}',
+                       '-p', f'record_dir:={tmp_path / "bags"}')
+    assert probe.spin_until(lambda: 'recovered' in again.output(), 20), again.output()
+    assert again.stop() == 0
+    [bag] = (tmp_path / 'bags').iterdir()
+    with (bag / f'{bag.name}_0.mcap').open('rb') as stream:
+        reader = make_reader(stream, validate_crcs=True)
+        assert isinstance(reader, SeekingReader)
+        assert len(list(reader.iter_messages())) == reader.get_summary().statistics.message_count
+    with Reader(bag) as reader:
+        assert len(list(reader.messages())) == reader.message_count > len(expected)
+    assert read_session_bags(bag, task)[0].tokens == expected
 
 
 @pytest.mark.parametrize('kind', ['missing', 'malformed', 'version', 'task'])
