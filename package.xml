@@ -21,7 +21,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- pytorch-kinematics, ruckig and rosbags have no rosdep keys: pip install them
+  <!-- pytorch-kinematics, ruckig, rosbags and mcap have no rosdep keys: pip install them
        (requirements.txt) into the environment colcon builds in. -->
 
   <test_depend>python3-pytest</test_depend>

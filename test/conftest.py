@@ -3,7 +3,6 @@
 Tests under ros/ run over real DDS and are marked ``ros`` (``pytest -m 'not ros'`` runs the rest);
 where rclpy is not installed they are not collected.
 """
-import importlib.util
 import os
 import sys
 
@@ -22,7 +21,10 @@ os.environ.setdefault('ROS_DOMAIN_ID', '70')
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)     # the venv, as the Makefile sets it
 
 ROS_TESTS = os.path.join(os.path.dirname(__file__), 'ros')
-collect_ignore = [] if importlib.util.find_spec('rclpy') else ['ros']
+try:
+    import rclpy  # noqa: F401
+except ImportError:
+    collect_ignore = ['ros']
 
 
 def pytest_collection_modifyitems(items):
