@@ -17,15 +17,15 @@ from assembly_assist.io.resources import BOOKCASE_TASK, bundled_path
 from assembly_assist.io.task_file import load_task
 from assembly_assist.method.bookcase import generate_users
 from assembly_assist.method.model import train
-from assembly_assist.method.predictors import Predictor
+from assembly_assist.method.predictors import make_predictor
 from assembly_assist.method.session import PRIMARY, OnlineSession
 from assembly_assist.method.steps import event_labels, split_steps
 
 HELD_OUT = 60
 
 
-def _latencies(model, people):
-    session = OnlineSession(model, seed=0)
+def _latencies(model, predictor, people):
+    session = OnlineSession(model, seed=0, predictor=predictor)
     latencies = []
     for demo in people:
         session.reset()
@@ -46,14 +46,14 @@ def bench_size(task, size, held_out):
     distinct = len({event_labels(split_steps(d.tokens, task).part_steps) for d in demos})
     start = time.perf_counter()
     model = train(task, demos)
-    Predictor(model)
+    predictor = make_predictor(model)
     seconds = time.perf_counter() - start
     tracemalloc.start()
-    Predictor(train(task, demos))
+    make_predictor(train(task, demos))
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    _latencies(model, held_out[:5])
-    latencies = _latencies(model, held_out)
+    _latencies(model, predictor, held_out[:5])          # warm-up: the same predictor's caches
+    latencies = _latencies(model, predictor, held_out)
     return {'size': size, 'distinct_event_sequences': distinct, 'train_s': seconds,
             'peak_mib': peak / 2**20, 'updates': len(latencies),
             'median_ms': statistics.median(latencies) * 1e3,

@@ -24,29 +24,10 @@ LINKAGES = ('single', 'complete', 'average', 'weighted')
 ZERO_DISPERSION = ('one', 'inf')
 
 
-def variance_ratio(square_distances, weights, labels, zero_dispersion='one'):
-    """The Calinski-Harabasz score of a partition of weighted points given their distances.
-
-    ``square_distances`` is the (n, n) matrix of distances (not squared), ``weights`` the number
-    of people at each point and ``labels`` the cluster of each point. A partition without
-    within-cluster dispersion scores 1.0 (``'one'``, scikit-learn's convention, and the one that
-    lets identical sequences share a cluster above threshold 0) or +inf (``'inf'``). Raises
-    ValueError unless 2 <= k <= n - 1.
-    """
-    weights = np.asarray(weights, dtype=float)
-    labels = np.asarray(labels)
-    people, clusters = weights.sum(), len(np.unique(labels))
-    if not 2 <= clusters <= people - 1:
-        raise ValueError(f'variance ratio needs 2 <= k <= n - 1 (k={clusters}, n={people:g})')
-    squared = np.asarray(square_distances, dtype=float) ** 2 * np.outer(weights, weights)
-    total = squared.sum() / (2 * people)
-    within = 0.0
-    for label in np.unique(labels):
-        members = labels == label
-        within += squared[np.ix_(members, members)].sum() / (2 * weights[members].sum())
-    if within == 0:
-        return 1.0 if zero_dispersion == 'one' else np.inf
-    return ((total - within) / (clusters - 1)) / (within / (people - clusters))
+def _check_zero_dispersion(zero_dispersion):
+    if zero_dispersion not in ZERO_DISPERSION:
+        raise ValueError(f'unknown zero_dispersion {zero_dispersion!r} '
+                         f'(use one of {ZERO_DISPERSION})')
 
 
 def cut_scores(tree, square_distances, weights, zero_dispersion='one'):
@@ -55,8 +36,11 @@ def cut_scores(tree, square_distances, weights, zero_dispersion='one'):
     Returns a list of (threshold, clusters, score) for the partitions at threshold 0 and at
     each distinct merge height, skipping those that the ratio does not define (k < 2 or
     k > n - 1). Cutting at a merge height keeps every merge at or below it (``fcluster`` with
-    the 'distance' criterion).
+    the 'distance' criterion). A partition without within-cluster dispersion scores 1.0
+    (``zero_dispersion='one'``, scikit-learn's convention) or +inf (``'inf'``); ValueError for
+    any other value.
     """
+    _check_zero_dispersion(zero_dispersion)
     weights = np.asarray(weights, dtype=float)
     leaves = len(weights)
     people = weights.sum()
@@ -140,13 +124,50 @@ def _renumber_by_size(leaf_cluster, counts):
 
 
 def cluster_sequences(sequences, method='average', zero_dispersion='one'):
-    """Cluster people by their sequences (one per person) at the best variance-ratio cut.
+    """Cluster people by their sequences at the dendrogram cut of the best variance ratio.
 
-    When no cut has a defined ratio (fewer than three people, or all alike), every distinct
-    sequence is its own cluster, threshold 0.
+    Parameters
+    ----------
+    sequences : sequence of sequences
+        One sequence per person (event labels, step sets or primary actions); the items must
+        be hashable and comparable for equality.
+    method : str, optional
+        The linkage of ``scipy.cluster.hierarchy.linkage``, one of ``LINKAGES``. Default
+        ``'average'``.
+    zero_dispersion : str, optional
+        The variance ratio of a partition without within-cluster dispersion: ``'one'`` (1.0,
+        scikit-learn's convention; the default) or ``'inf'``.
+
+    Returns
+    -------
+    Clustering
+        The distinct sequences (leaves) with their counts, the cluster of each leaf and person
+        (clusters numbered by decreasing size), the chosen threshold and score, the linkage
+        matrix and the (threshold, clusters, score) of every cut considered.
+
+    Raises
+    ------
+    ValueError
+        If ``method`` or ``zero_dispersion`` is not one of the allowed values.
+
+    See Also
+    --------
+    cut_scores : the variance ratio of every cut.
+    distance.condensed_distances : the modified Levenshtein distances.
+
+    Notes
+    -----
+    The hierarchical clustering of paper Sec. III-B (used for both stages, Sec. III-B and
+    III-C): distances are the modified Levenshtein distance (insert, delete, adjacent shift),
+    and the dendrogram is cut at the threshold that maximises the Calinski-Harabasz variance
+    ratio, among threshold 0 and every merge height with 2 <= k <= n - 1 clusters (ties to the
+    lower threshold). People who performed the same sequence are one leaf weighted by their
+    number. When no cut has a defined ratio (fewer than three people, or all alike), every
+    distinct sequence is its own cluster, threshold 0, score NaN.
     """
     if method not in LINKAGES:
         raise ValueError(f'unknown linkage {method!r} (use one of {LINKAGES})')
+    _check_zero_dispersion(zero_dispersion)
     index = {}
     person_leaf = np.array([index.setdefault(tuple(s), len(index)) for s in sequences], dtype=int)
     leaves = list(index)

@@ -17,6 +17,8 @@ import numpy as np
 from scipy import stats
 from tqdm import tqdm
 
+from assembly_assist.method.demonstration import DemoError
+from assembly_assist.method.index import build_index
 from assembly_assist.method.model import person_of, train
 from assembly_assist.method.predictors import make_predictor
 from assembly_assist.method.steps import StepSequence
@@ -37,7 +39,7 @@ def evaluate(task, demos, methods, trials=100, seed=0, options=None, progress=Tr
     options = options or {}
     folds = list(_folds(demos))
     if len(folds) < 2:
-        raise ValueError('leave-one-user-out needs demonstrations of at least two users')
+        raise DemoError('leave-one-user-out needs demonstrations of at least two users')
     per_user = {m: [] for m in methods}
     hits = {m: {} for m in methods}
     bar = tqdm(total=len(folds) * len(methods), desc='evaluate', unit='fold',
@@ -46,8 +48,9 @@ def evaluate(task, demos, methods, trials=100, seed=0, options=None, progress=Tr
         model = train(task, training, **options)
         people = [person_of(d.tokens, task, model.options['abstraction'],
                             model.options['events_from']) for d in held_out]
+        index = build_index(model)
         for method in methods:
-            predictor = make_predictor(model, method)
+            predictor = make_predictor(model, method, index)
             right = total = 0
             for trial in range(trials):
                 rng = random.Random(seed * 1_000_003 + fold * 1009 + trial)

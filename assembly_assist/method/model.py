@@ -6,7 +6,7 @@ step sets they performed within it. The model file is ``assembly_assist.io.model
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from assembly_assist.method.clustering import (
     LINKAGES,
@@ -97,17 +97,54 @@ class Model:
     people: list
     high: Clustering
     low: dict
-    _caches: dict = field(default_factory=dict, repr=False)
-
-    def cache(self, name, build):
-        """A derived structure (inference index, baseline clusters) built once on first use."""
-        if name not in self._caches:
-            self._caches[name] = build()
-        return self._caches[name]
 
 
 def train(task, demos, **options):
-    """Learn both stages from demonstrations (Offline Training Phase)."""
+    """Learn both stages of the model from demonstrations.
+
+    Parameters
+    ----------
+    task : Task
+        The task the demonstrations are of (its primary and secondary actions and parts).
+    demos : list of Demonstration
+        The training demonstrations, one per person (tokens in the order performed).
+    **options
+        The choices the paper leaves open, each defaulting to ``DEFAULT_OPTIONS``:
+        ``abstraction`` (one of ``steps.ABSTRACTIONS``: step sets by part type or by raw
+        action), ``events_from`` (``steps.EVENT_BASES``: events cut by the step sets or by the
+        parts each primary action needs), ``linkage`` (``clustering.LINKAGES``),
+        ``zero_dispersion`` (``clustering.ZERO_DISPERSION``: the variance ratio of a partition
+        without within-cluster dispersion) and ``low_level_context`` (``LOW_LEVEL_CONTEXTS``:
+        where the steps so far within the coming event begin, used online).
+
+    Returns
+    -------
+    Model
+        The people, their high-level clustering on event sequences and, for every event key,
+        the indices of the people who performed it and their low-level clustering on the step
+        sets they performed within it.
+
+    Raises
+    ------
+    ValueError
+        If an option is unknown or has a value not allowed.
+    DemoError
+        If there are no demonstrations, or one is not a valid demonstration of ``task``.
+
+    See Also
+    --------
+    clustering.cluster_sequences : each stage's clustering.
+    predictors.make_predictor : the Online Execution Phase on the trained model.
+
+    Notes
+    -----
+    The Offline Training Phase of paper Sec. III: demonstrations are split into step sets and
+    cut into events (Sec. III-A, Algorithm 1), people are clustered on their event sequences
+    (high level, Sec. III-B) and, for each event (a part set and its occurrence,
+    ``steps.event_keys``), the people who performed it are clustered on the step sets they
+    performed within it (low level, Sec. III-C); ``Model.low`` is ordered by occurrence, then
+    label.
+    """
     options = check_options(options)
     if not demos:
         raise DemoError('no demonstrations to train on')

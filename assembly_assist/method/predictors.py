@@ -1,47 +1,79 @@
 """Online inference (paper Sec. III, Online Execution Phase) and the baselines it is compared with.
 
 After each primary action a_t of a new person the history x = (s_1, a_1, ..., s_t, a_t) is known
-and the next step set s_{t+1} is predicted:
+and the next step set s_{t+1} is predicted. The steps of the Online Execution Phase are one
+function each:
 
-1. the event sequence of the history is recomputed (Algorithm 1);
-2. p(z_h | x) is proportional to p(x | z_h) p(z_h) with p(z_h) = |z_h| / N and p(x | z_h) the
-   fraction of the cluster's members whose demonstration, truncated to time step t, has the same
-   event sequence; so p(z_h | x) is proportional to the number of matching members;
-3. the most likely event sequence of z_h* is the most frequent full event sequence among those
-   matching members, and the coming event (which event step t+1 belongs to) and where it started
-   are the most frequent among the members who performed that sequence (METHOD_NOTES 3);
-4. the low-level cluster z_l* of the coming event is inferred the same way from the step sets
-   performed so far within it (by default counted from where the members' event started, i.e.
-   assuming the person follows the most likely sequence's boundaries: METHOD_NOTES 4);
-5. the prediction is the most frequent next step set of z_l*'s members with the same steps so
-   far within the event.
+1. ``history_events``: the event sequence of the history is recomputed (Algorithm 1);
+2. ``high_level_posterior``: p(z_h | x) is proportional to p(x | z_h) p(z_h) with
+   p(z_h) = |z_h| / N and p(x | z_h) the fraction of the cluster's members whose demonstration,
+   truncated to time step t, has the same event sequence; so p(z_h | x) is proportional to the
+   number of matching members, and z_h* is the cluster with the most;
+3. ``coming_event``: the most likely event sequence of z_h* is the most frequent full event
+   sequence among those matching members, and the coming event (which event s_{t+1} belongs to)
+   and where it started are the most frequent among the members who performed that sequence
+   (METHOD_NOTES 3);
+4. ``low_level_posterior``: the low-level cluster z_l* of the coming event is inferred the same
+   way from the step sets performed so far within it (``event_start``: by default counted from
+   where the members' event started, i.e. assuming the person follows the most likely sequence's
+   boundaries; METHOD_NOTES 4);
+5. ``next_step_set``: the prediction is the most frequent next step set of z_l*'s members with
+   the same steps so far within the event.
 
 When no cluster explains the history (no member matches), the clusters whose members' truncated
 sequences are nearest to it in the modified Levenshtein distance take its place and the prediction
 is flagged ``explained=False``; when a stage has nothing to say (no dominant cluster, the event is
-over), the prediction falls back to the next stage below: the events-only prediction, then the most
-frequent step set at that time step, then NOOP. Ties are broken by a seeded random generator, so
-the same calls with the same seed give the same predictions.
+over), the prediction falls back to the next stage below: the events-only prediction
+(``events_only_step``), then the most frequent step set at that time step (``most_frequent_at``),
+then NOOP. Ties are broken by a seeded random generator, so the same calls with the same seed give
+the same predictions.
 
-Methods: ``two-stage`` (the paper's), ``event`` (events only: steps 1-3, then the most frequent
-step at that position of the coming event among the high-level cluster's members), ``one-stage``
-(clusters of primary-action sequences, then the most frequent next step of the matching members),
+Methods, one class each with ``predict(history, rng)`` (``make_predictor`` picks it by name):
+``two-stage`` (the paper's), ``event`` (events only: steps 1-3, then the most frequent step at
+that position of the coming event among the high-level cluster's members), ``one-stage`` (clusters
+of primary-action sequences, then the most frequent next step of the matching members),
 ``most-frequent`` (the most frequent step set at each time step) and ``markov`` (a first-order
 Markov chain on step sets).
+
+A predictor only reads its model's ``InferenceIndex`` (module ``index``), so predictors of the
+same model can share one (``make_predictor(model, method, index)``); each keeps its own bounded
+cache of nearest-candidate searches.
 """
 
 from __future__ import annotations
 
+import random
+from abc import ABC, abstractmethod
 from collections import Counter
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
+from typing import ClassVar, NamedTuple
 
 from assembly_assist.interfaces import format_step
-from assembly_assist.method.clustering import cluster_sequences
 from assembly_assist.method.distance import distances_to
-from assembly_assist.method.steps import event_basis, event_keys, events
+from assembly_assist.method.index import (
+    END,
+    NO_CLUSTER,
+    Cluster,
+    EventKey,
+    EventSequence,
+    HighLevelTables,
+    InferenceIndex,
+    LowLevelTables,
+    NextSteps,
+    OneStageIndex,
+    SequenceVotes,
+    Step,
+    build_index,
+    build_one_stage_index,
+)
+from assembly_assist.method.model import LOW_LEVEL_CONTEXTS, Model
+from assembly_assist.method.steps import Event, StepSequence, event_basis, event_keys, events
+from assembly_assist.method.task import Task
 
-METHODS = ('two-stage', 'event', 'one-stage', 'most-frequent', 'markov')
-END = '<end of event>'
+NEAREST_CACHE_SIZE = 100_000
+_EMPTY: dict = {}
+_NO_STEPS: Counter = Counter()
 
 
 @dataclass
@@ -51,18 +83,18 @@ class Prediction:
     ``step`` is a sorted tuple of part types (``()`` is NOOP) or None once the task is complete.
     """
 
-    step: tuple
+    step: Step | None
     time_step: int
     method: str
     confidence: float = 0.0
-    high_cluster: int = None
-    low_cluster: int = None
-    posterior: dict = field(default_factory=dict)
-    low_posterior: dict = field(default_factory=dict)
-    event: tuple = None
+    high_cluster: int | None = None
+    low_cluster: int | None = None
+    posterior: dict[str, float] = field(default_factory=dict)
+    low_posterior: dict[str, float] = field(default_factory=dict)
+    event: EventKey | None = None
     explained: bool = True
 
-    def text(self, threshold=0.0):
+    def text(self, threshold: float = 0.0) -> str:
         """The topic string: parts joined by ',', 'NOOP', or '' (abstain or task complete)."""
         if self.step is None or self.confidence < threshold:
             return ''
@@ -84,106 +116,8 @@ def _posterior(counts):
     return {c: n / total for c, n in counts.items()}
 
 
-NEAREST_CACHE_SIZE = 100_000
-_EMPTY = {}
-
-
-def _nearest(query, candidates, cache):
-    """The candidates (sequence -> value) whose sequences are nearest to ``query``.
-
-    Answers are kept in ``cache`` (keyed by the identity of ``candidates`` and the query), since
-    a history that no cluster explains tends to come back (every trial of an evaluation).
-    """
-    key = (id(candidates), query)
-    if key not in cache:
-        sequences = list(candidates)
-        if len(cache) >= NEAREST_CACHE_SIZE:
-            cache.clear()
-        if not sequences:
-            cache[key] = []
-        else:
-            found = distances_to(query, sequences)
-            cache[key] = [candidates[s] for s, d in zip(sequences, found) if d == found.min()]
-    return cache[key]
-
-
-class Index:
-    """Counts of the training people arranged for constant-time lookups during inference.
-
-    People who performed the same steps are counted once with their number as weight.
-    """
-
-    def __init__(self, model):
-        people = model.people
-        self.total_steps = len(model.task.primary_actions)
-        self.nearest_cache = {}
-        self.time_counts = {}
-        self.transitions = {}
-        for steps, weight in Counter(p.steps for p in people).items():
-            for t, step in enumerate(steps):
-                _count(self.time_counts, t, step, weight)
-            for prev, step in zip(steps, steps[1:]):
-                _count(self.transitions, prev, step, weight)
-        self._build_high(model)
-        self._build_low(model)
-
-    def _build_high(self, model):
-        clusters = model.high.person_cluster
-        dominant = set(model.high.dominant())
-        alike = Counter()
-        for index, person in enumerate(model.people):
-            cluster = int(clusters[index]) if dominant else -1
-            if not dominant or cluster in dominant:
-                alike[(cluster, person.steps, person.basis)] += 1
-        self.high_prefix = {}
-        self.event_steps = {}
-        for (cluster, steps, basis), weight in alike.items():
-            found = events(basis)
-            labels = tuple(e.label for e in found)
-            for key, event in zip(event_keys(labels), found):
-                for p, step in enumerate(steps[event.start : event.stop]):
-                    _count(self.event_steps, (cluster, labels, key, p), step, weight)
-            started = 0
-            for t in range(len(steps)):
-                while started < len(found) and found[started].start <= t:
-                    started += 1
-                coming = started - 1
-                start = found[coming].start
-                entry = self.high_prefix.setdefault((t, labels[: started - (start == t)]), {})
-                _count(entry.setdefault(cluster, {}), labels, (coming, start), weight)
-        self.high_by_time = {}
-        for (t, prefix), entry in self.high_prefix.items():
-            self.high_by_time.setdefault(t, {})[prefix] = entry
-
-    def _build_low(self, model):
-        self.low_prefix = {}
-        self.low_by_position = {}
-        self.low_has_dominant = {}
-        for key, (_indices, clustering) in model.low.items():
-            dominant = set(clustering.dominant())
-            self.low_has_dominant[key] = bool(dominant)
-            leaves = Counter()
-            for leaf, cluster in zip(clustering.person_leaf, clustering.person_cluster):
-                if int(cluster) in dominant:
-                    leaves[(int(leaf), int(cluster))] += 1
-            for (leaf, cluster), weight in leaves.items():
-                steps = clustering.sequences[leaf]
-                for p in range(len(steps) + 1):
-                    entry = self.low_prefix.setdefault((key, p, steps[:p]), {})
-                    _count(entry, cluster, steps[p] if p < len(steps) else END, weight)
-        for (key, p, prefix), entry in self.low_prefix.items():
-            self.low_by_position.setdefault((key, p), {})[prefix] = entry
-
-
-def _count(table, key, value, weight=1):
-    """Add ``weight`` to ``table[key][value]`` (a Counter made on first use)."""
-    counter = table.get(key)
-    if counter is None:
-        counter = table[key] = Counter()
-    counter[value] += weight
-
-
 def _merge(entries):
+    """The entries' values gathered by cluster: cluster -> [value of each entry that has it]."""
     merged = {}
     for entry in entries:
         for cluster, value in entry.items():
@@ -198,182 +132,580 @@ def _sum_counters(counters):
     return total
 
 
-class Predictor:
-    """Stateless next-step prediction for one model and method (see the module docstring)."""
+def nearest(query: tuple, candidates: Mapping[tuple, object]) -> list:
+    """The values of ``candidates`` (sequence -> value) whose sequences are nearest to ``query``.
 
-    def __init__(self, model, method='two-stage'):
-        if method not in METHODS:
-            raise ValueError(f'unknown method {method!r} (use one of {METHODS})')
+    Nearest in the modified Levenshtein distance (``distance.distances_to``); all values at the
+    smallest distance, in the order of ``candidates``; ``[]`` when there are none.
+    """
+    sequences = list(candidates)
+    if not sequences:
+        return []
+    found = distances_to(query, sequences)
+    smallest = found.min()
+    return [candidates[s] for s, d in zip(sequences, found) if d == smallest]
+
+
+class NearestCache:
+    """``nearest`` with its answers kept, at most ``size`` of them (then all are forgotten).
+
+    A history that no cluster explains tends to come back (every trial of an evaluation). The
+    candidates of a search are named by ``table``, a hashable name such as ``('high', t)``: the
+    same name must always come with the same candidates, so a cache serves one index only.
+    """
+
+    def __init__(self, size: int = NEAREST_CACHE_SIZE):
+        self.size = size
+        self._found: dict[tuple[Hashable, tuple], list] = {}
+
+    def __len__(self) -> int:
+        return len(self._found)
+
+    def __call__(self, table: Hashable, query: tuple, candidates: Mapping[tuple, object]) -> list:
+        """``nearest(query, candidates)``, computed once per (``table``, ``query``)."""
+        key = (table, query)
+        found = self._found.get(key)
+        if found is None:
+            if len(self._found) >= self.size:
+                self._found.clear()
+            found = self._found[key] = nearest(query, candidates)
+        return found
+
+
+# The steps of the Online Execution Phase (paper Sec. III), in order.
+
+
+def history_events(history: StepSequence, task: Task, events_from: str) -> list[Event]:
+    """Step 1: recompute the events of the history (Algorithm 1, ``steps.events``).
+
+    ``events_from`` is the model's option: cut by the step sets performed (``'steps'``) or by
+    the parts each primary action needs (``'needs'``), as in training.
+    """
+    return events(event_basis(history.part_steps, history.primaries, task, events_from))
+
+
+@dataclass(slots=True)
+class ClusterVotes:
+    """The members of each cluster who match the history, counted (weights of p(z | x)).
+
+    ``counts`` maps each cluster to its number of matching members; ``explained`` is false when
+    no member matched and the nearest candidates voted instead. No votes at all: ``counts`` empty.
+    """
+
+    counts: dict[Cluster, int]
+    explained: bool
+
+    def posterior(self) -> dict[Cluster, float]:
+        """p(z | x): each cluster's share of the matching members."""
+        return _posterior(self.counts)
+
+    def most_likely(self, rng: random.Random) -> Cluster:
+        """The cluster with the most matching members (ties broken by ``rng``)."""
+        return _mode(self.counts, rng)[0]
+
+
+@dataclass(slots=True)
+class HighLevelVotes(ClusterVotes):
+    """The votes of step 2, with the event sequences of the matching members.
+
+    ``members[z_h]`` holds the ``SequenceVotes`` of z_h's matching members, one per matched entry
+    of the high-level prefix table (several when nearest ones voted).
+    """
+
+    members: dict[Cluster, list[SequenceVotes]]
+
+
+def high_level_posterior(high: HighLevelTables, t: int, labels: EventSequence,
+                         cache: NearestCache) -> HighLevelVotes:
+    """Step 2: p(z_h | x) by Bayesian counting of the members who match the history.
+
+    With p(z_h) = |z_h| / N and p(x | z_h) the fraction of z_h's members whose first t step sets
+    have the event sequence ``labels``, p(z_h | x) is proportional to the number of matching
+    members. When no member matches, the members whose event sequences at t are nearest to
+    ``labels`` (modified Levenshtein distance) vote instead, ``explained=False``.
+    """
+    entry = high.prefix.get((t, labels))
+    if entry is None:
+        members = _merge(cache(('high', t), labels, high.by_time.get(t, _EMPTY)))
+        explained = False
+    else:
+        members = {c: [v] for c, v in entry.items()}
+        explained = True
+    counts = {
+        c: sum(sum(counter.values()) for sequences in values for counter in sequences.values())
+        for c, values in members.items()
+    }
+    return HighLevelVotes(counts, explained, members)
+
+
+class ComingEvent(NamedTuple):
+    """Where in z_h*'s most likely event sequence the person is at s_{t+1} (step 3)."""
+
+    sequence: EventSequence
+    """The most likely event sequence of z_h*."""
+    index: int
+    """The position in ``sequence`` of the event that s_{t+1} belongs to."""
+    start: int
+    """The 0-based index of that event's first step set, as z_h*'s matching members had it."""
+    key: EventKey
+    """The event's key (label, occurrence), which names its low-level clusters."""
+
+    @classmethod
+    def of(cls, sequence: EventSequence, index: int, start: int) -> ComingEvent:
+        """The coming event ``index`` of ``sequence``, started at ``start``."""
+        return cls(sequence, index, start, event_keys(sequence)[index])
+
+
+def coming_event(votes: HighLevelVotes, high_cluster: Cluster, rng: random.Random) -> ComingEvent:
+    """Step 3: the most likely event sequence of z_h* and the coming event (METHOD_NOTES 3).
+
+    The most likely event sequence is the most frequent full event sequence among z_h*'s
+    matching members; the coming event and its start are the most frequent among the members
+    who performed that sequence. Ties are broken by ``rng``.
+    """
+    sequences = Counter()
+    boundaries = {}
+    for value in votes.members[high_cluster]:
+        for sequence, counter in value.items():
+            sequences[sequence] += sum(counter.values())
+            boundaries.setdefault(sequence, Counter()).update(counter)
+    likely, _ = _mode(sequences, rng)
+    (index, start), _ = _mode(boundaries[likely], rng)
+    return ComingEvent(likely, index, start, event_keys(likely)[index])
+
+
+def event_start(coming: ComingEvent, history: list[Event], t: int, low_level_context: str) -> int:
+    """Where the step sets "so far within the coming event" begin (step 4, METHOD_NOTES 4).
+
+    ``'assumed'``: where z_h*'s members' coming event started (the person is assumed to follow
+    the most likely sequence's boundaries). ``'literal'``: where the person's own current event
+    (the last of ``history``) started, if it has the coming event's label; otherwise at t
+    (nothing performed within it yet). Never after t. ValueError for another context.
+    """
+    start = coming.start
+    if low_level_context == 'literal':
+        own = history[-1] if history else None
+        start = own.start if own is not None and own.label == coming.sequence[coming.index] else t
+    elif low_level_context != 'assumed':
+        raise ValueError(f'unknown low_level_context {low_level_context!r} '
+                         f'(use one of {LOW_LEVEL_CONTEXTS})')
+    return min(start, t)
+
+
+@dataclass(slots=True)
+class LowLevelVotes(ClusterVotes):
+    """The votes of step 4: ``next_steps[z_l]`` counts what z_l's matching members did next."""
+
+    next_steps: dict[Cluster, NextSteps]
+
+
+def low_level_posterior(low: LowLevelTables, event: EventKey, so_far: tuple[Step, ...],
+                        cache: NearestCache) -> LowLevelVotes:
+    """Step 4: the low-level cluster of the coming event from the step sets so far in it.
+
+    p(z_l | x) is counted as in step 2, among the members of ``event``'s dominant low-level
+    clusters, from the step sets ``so_far`` that the person performed within the event. When no
+    member performed them, the members whose first ``len(so_far)`` step sets within the event
+    are nearest vote instead, ``explained=False``.
+    """
+    position = len(so_far)
+    entry = low.prefix.get((event, position, so_far))
+    explained = entry is not None
+    if entry is None:
+        found = cache(('low', event, position), so_far, low.by_position.get((event, position),
+                                                                            _EMPTY))
+        entry = {c: _sum_counters(v) for c, v in _merge(found).items()}
+    counts = {c: sum(counter.values()) for c, counter in entry.items()}
+    return LowLevelVotes(counts, explained, entry)
+
+
+def next_step_set(votes: LowLevelVotes, low_cluster: Cluster,
+                  rng: random.Random) -> tuple[Step | str, float]:
+    """Step 5: the most frequent next step set of z_l*'s matching members, and its share.
+
+    ``END`` when most of them had finished the event (ties broken by ``rng``).
+    """
+    return _mode(votes.next_steps[low_cluster], rng)
+
+
+# The fallbacks, from the stage above to NOOP.
+
+
+def events_only_step(high: HighLevelTables, high_cluster: Cluster, coming: ComingEvent,
+                     position: int, rng: random.Random) -> tuple[Step, float] | None:
+    """The events-only prediction: the step set of the coming event at ``position``.
+
+    The most frequent step set at that position of the coming event among z_h*'s members who
+    performed the most likely sequence; past the event's last step set, the first step set of
+    the next event; None when there is neither. Returns (step set, share).
+    """
+    counter = high.event_steps.get((high_cluster, coming.sequence, coming.key, position))
+    if counter is None and coming.index + 1 < len(coming.sequence):
+        keys = event_keys(coming.sequence)
+        counter = high.event_steps.get((high_cluster, coming.sequence, keys[coming.index + 1], 0))
+    if counter is None:
+        return None
+    return _mode(counter, rng)
+
+
+def most_frequent_at(index: InferenceIndex, t: int, rng: random.Random) -> tuple[Step, float]:
+    """The most frequent step set at time step t and its share; NOOP, share 0, if none got there.
+
+    (The index counts the step set s_{t+1}, 0-based index t, of every training person.)
+    """
+    step, share = _mode(index.time_counts.get(t, _NO_STEPS), rng)
+    return (() if step is None else step), share
+
+
+def _cluster_id(cluster: Cluster) -> int | None:
+    return None if cluster == NO_CLUSTER else cluster
+
+
+def _labelled(posterior: dict[Cluster, float]) -> dict[str, float]:
+    return {str(c): p for c, p in posterior.items()}
+
+
+# The methods.
+
+
+class Predictor(ABC):
+    """Next-step prediction for one model by one method (see the module docstring).
+
+    Parameters
+    ----------
+    model : Model
+        The trained model.
+    index : InferenceIndex, optional
+        ``build_index(model)``, to share between predictors of the same model; built when
+        omitted.
+
+    Raises
+    ------
+    ValueError
+        If ``index`` was built from another model.
+    """
+
+    method: ClassVar[str]
+    """The method's name (one of ``METHODS``)."""
+
+    def __init__(self, model: Model, index: InferenceIndex | None = None):
+        if index is None:
+            index = build_index(model)
+        elif index.model is not model:
+            raise ValueError('the inference index was built from another model')
         self.model = model
-        self.method = method
-        self.index = model.cache('index', lambda: Index(model))
-        if method == 'one-stage':
-            self.one_stage = model.cache('one-stage', lambda: OneStageIndex(model))
+        self.index = index
+        self.nearest_cache = NearestCache()
 
-    def predict(self, history, rng):
-        """Predict s_{t+1} from the history (a StepSequence of t primary actions)."""
-        steps, part_steps, primaries = history.steps, history.part_steps, history.primaries
-        t = len(steps)
+    @abstractmethod
+    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+        """Predict s_{t+1} after the history of t primary actions."""
+
+    def _task_complete(self, t: int) -> Prediction:
+        """The prediction once every primary action is performed: nothing (step None)."""
+        return Prediction(None, t, self.method, confidence=1.0)
+
+    def _unexplained(self, t: int, rng: random.Random) -> Prediction:
+        """No cluster near the history: the most frequent step set at t, confidence 0."""
+        step, _ = most_frequent_at(self.index, t, rng)
+        return Prediction(step, t, self.method, explained=False)
+
+
+class EventPredictor(Predictor):
+    """The events-only baseline (paper Sec. V): the two-stage method without its second stage."""
+
+    method = 'event'
+
+    def __init__(self, model: Model, index: InferenceIndex | None = None):
+        super().__init__(model, index)
+        self.events_from = model.options['events_from']
+        self.low_level_context = model.options['low_level_context']
+
+    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+        """Predict s_{t+1} from the high-level cluster and the coming event alone.
+
+        Parameters
+        ----------
+        history : StepSequence
+            The person's t primary actions and the step set before each.
+        rng : random.Random
+            Breaks ties; the same history and generator state give the same prediction.
+
+        Returns
+        -------
+        Prediction
+            The most frequent step set at the person's position in the coming event among the
+            members of z_h* who performed its most likely event sequence (``events_only_step``),
+            with ``high_cluster``, ``posterior``, ``event`` and the confidence p(z_h*) x the
+            step's share. Step None once the task is complete.
+
+        Notes
+        -----
+        The events-only baseline of paper Sec. V: steps 1 to 3 of the Online Execution Phase
+        (Sec. III), then ``events_only_step``, falling back to the most frequent step set at t.
+        When no high-level cluster is near the history at all, the most frequent step set at t
+        with confidence 0 (``explained=False``).
+        """
+        t = len(history.steps)
         if t >= self.index.total_steps:
-            return Prediction(None, t, self.method, confidence=1.0)
-        if self.method == 'most-frequent':
-            return self._frequent(t, rng)
-        if self.method == 'markov':
-            if t == 0 or steps[-1] not in self.index.transitions:
-                return self._frequent(t, rng)
-            step, share = _mode(self.index.transitions[steps[-1]], rng)
-            return Prediction(step, t, self.method, confidence=share)
-        if self.method == 'one-stage':
-            return self.one_stage.predict(self, primaries, t, rng)
-        return self._two_stage(steps, part_steps, primaries, t, rng)
+            return self._task_complete(t)
+        # Step 1: the event sequence of the history.
+        found = history_events(history, self.model.task, self.events_from)
+        # Step 2: p(z_h | x) and the most likely high-level cluster z_h*.
+        votes = high_level_posterior(self.index.high, t, tuple(e.label for e in found),
+                                     self.nearest_cache)
+        if not votes.counts:
+            return self._unexplained(t, rng)
+        posterior = votes.posterior()
+        high = votes.most_likely(rng)
+        # Step 3: z_h*'s most likely event sequence and the coming event.
+        coming = coming_event(votes, high, rng)
+        start = event_start(coming, found, t, self.low_level_context)
+        return self._events_only(t, high, posterior, coming, t - start, votes.explained, rng)
 
-    def _frequent(self, t, rng, prediction=None):
-        """The most frequent step set at time step t (NOOP if no one got that far)."""
-        step, share = _mode(self.index.time_counts.get(t, Counter()), rng)
-        if prediction is None:
-            prediction = Prediction((), t, self.method, confidence=1.0)
-        prediction.step = () if step is None else step
-        prediction.confidence *= share
-        return prediction
+    def _events_only(self, t: int, high: Cluster, posterior: dict[Cluster, float],
+                     coming: ComingEvent, position: int, explained: bool,
+                     rng: random.Random) -> Prediction:
+        """The events-only prediction, else the most frequent step set at t."""
+        found = events_only_step(self.index.high, high, coming, position, rng)
+        step, share = most_frequent_at(self.index, t, rng) if found is None else found
+        return Prediction(step, t, self.method, confidence=posterior[high] * share,
+                          high_cluster=_cluster_id(high), posterior=_labelled(posterior),
+                          event=coming.key, explained=explained)
 
-    def _two_stage(self, steps, part_steps, primaries, t, rng):
-        index = self.index
-        options = self.model.options
-        history_events = events(
-            event_basis(part_steps, primaries, self.model.task, options['events_from'])
-        )
-        labels = tuple(e.label for e in history_events)
-        entry = index.high_prefix.get((t, labels))
+
+class TwoStagePredictor(EventPredictor):
+    """The paper's two-stage method: high-level cluster, coming event, low-level cluster."""
+
+    method = 'two-stage'
+
+    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+        """Predict s_{t+1} by the Online Execution Phase of the two-stage model.
+
+        Parameters
+        ----------
+        history : StepSequence
+            The person's t primary actions and the step set before each.
+        rng : random.Random
+            Breaks ties; the same history and generator state give the same prediction.
+
+        Returns
+        -------
+        Prediction
+            The most frequent next step set of the matching members of z_l*, with the clusters,
+            their posteriors, the coming event, the confidence p(z_h*) p(z_l*) x the step's
+            share among the voting members, and ``explained`` (false when nearest clusters stood
+            in at either stage). Step None once the task is complete.
+
+        Notes
+        -----
+        The Online Execution Phase of paper Sec. III, steps 1 to 5: ``history_events``,
+        ``high_level_posterior``, ``coming_event``, ``low_level_posterior`` (from
+        ``event_start``, METHOD_NOTES 4) and ``next_step_set``. When the coming event has no
+        dominant low-level cluster, no low-level member is near, or z_l*'s members had finished
+        the event, the events-only prediction (``EventPredictor``) is given instead; when no
+        high-level cluster is near the history at all, the most frequent step set at t with
+        confidence 0.
+        """
+        t = len(history.steps)
+        if t >= self.index.total_steps:
+            return self._task_complete(t)
+        # Step 1: the event sequence of the history.
+        found = history_events(history, self.model.task, self.events_from)
+        # Step 2: p(z_h | x) and the most likely high-level cluster z_h*.
+        votes = high_level_posterior(self.index.high, t, tuple(e.label for e in found),
+                                     self.nearest_cache)
+        if not votes.counts:
+            return self._unexplained(t, rng)
+        posterior = votes.posterior()
+        high = votes.most_likely(rng)
+        # Step 3: z_h*'s most likely event sequence and the coming event.
+        coming = coming_event(votes, high, rng)
+        start = event_start(coming, found, t, self.low_level_context)
+        explained = votes.explained
+        if self.index.low.has_dominant.get(coming.key):
+            # Step 4: p(z_l | x) from the step sets so far within the coming event, and z_l*.
+            low_votes = low_level_posterior(self.index.low, coming.key,
+                                            tuple(history.steps[start:t]), self.nearest_cache)
+            explained = explained and low_votes.explained
+            if low_votes.counts:
+                low_posterior = low_votes.posterior()
+                low = low_votes.most_likely(rng)
+                # Step 5: the most frequent next step set of z_l*'s members.
+                step, share = next_step_set(low_votes, low, rng)
+                if step != END:
+                    return Prediction(
+                        step, t, self.method,
+                        confidence=posterior[high] * (low_posterior[low] * share),
+                        high_cluster=_cluster_id(high), low_cluster=low,
+                        posterior=_labelled(posterior), low_posterior=_labelled(low_posterior),
+                        event=coming.key, explained=explained,
+                    )
+        return self._events_only(t, high, posterior, coming, t - start, explained, rng)
+
+
+class OneStagePredictor(Predictor):
+    """The one-stage baseline (paper Sec. V): clusters of primary-action sequences.
+
+    Its clustering (``index.build_one_stage_index``) is made when the predictor is.
+    """
+
+    method = 'one-stage'
+
+    def __init__(self, model: Model, index: InferenceIndex | None = None):
+        super().__init__(model, index)
+        self.one_stage: OneStageIndex = build_one_stage_index(model)
+
+    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+        """Predict s_{t+1} from the members who performed the same primary actions.
+
+        Parameters
+        ----------
+        history : StepSequence
+            The person's t primary actions and the step set before each.
+        rng : random.Random
+            Breaks ties; the same history and generator state give the same prediction.
+
+        Returns
+        -------
+        Prediction
+            The most frequent next step set of the matching members of the most likely cluster
+            of primary-action sequences, with ``high_cluster`` (that cluster) and ``posterior``.
+            Step None once the task is complete.
+
+        Notes
+        -----
+        The one-stage baseline of paper Sec. V: step 2 of the Online Execution Phase (Sec. III)
+        on primary-action sequences, the nearest clusters standing in when no member matches
+        (``explained=False``); when no cluster is near, the most frequent step set at t with
+        confidence 0.
+        """
+        t = len(history.steps)
+        if t >= self.index.total_steps:
+            return self._task_complete(t)
+        primaries = tuple(history.primaries)
+        entry = self.one_stage.prefix.get((t, primaries))
         explained = entry is not None
         if entry is None:
-            entry = _merge(
-                _nearest(labels, index.high_by_time.get(t, _EMPTY), index.nearest_cache)
-            )
-        else:
-            entry = {c: [v] for c, v in entry.items()}
-        if not entry:
-            return self._frequent(t, rng, Prediction((), t, self.method, explained=False))
-        counts = {
-            c: sum(sum(counter.values()) for sequences in values for counter in sequences.values())
-            for c, values in entry.items()
-        }
-        posterior = _posterior(counts)
-        high, _ = _mode(counts, rng)
-        sequences = Counter()
-        boundaries = {}
-        for value in entry[high]:
-            for sequence, counter in value.items():
-                sequences[sequence] += sum(counter.values())
-                boundaries.setdefault(sequence, Counter()).update(counter)
-        likely, _ = _mode(sequences, rng)
-        (coming, start), _ = _mode(boundaries[likely], rng)
-        if options['low_level_context'] == 'literal':
-            own = history_events[-1] if history_events else None
-            start = own.start if own is not None and own.label == likely[coming] else t
-        start = min(start, t)
-        key = event_keys(likely)[coming]
-        prediction = Prediction(
-            (),
-            t,
-            self.method,
-            confidence=posterior[high],
-            high_cluster=None if high < 0 else high,
-            posterior={str(c): p for c, p in posterior.items()},
-            event=key,
-            explained=explained,
-        )
-        position = t - start
-        if self.method == 'two-stage' and index.low_has_dominant.get(key):
-            low = self._low_level(key, position, tuple(steps[start:t]), rng, prediction)
-            if low is not None:
-                return low
-        return self._event_step(high, likely, coming, position, t, rng, prediction)
-
-    def _low_level(self, key, position, prefix, rng, prediction):
-        index = self.index
-        entry = index.low_prefix.get((key, position, prefix))
-        if entry is None:
-            prediction.explained = False
-            found = _nearest(
-                prefix, index.low_by_position.get((key, position), _EMPTY), index.nearest_cache
-            )
+            found = self.nearest_cache(('one-stage', t), primaries,
+                                       self.one_stage.by_time.get(t, _EMPTY))
             entry = {c: _sum_counters(v) for c, v in _merge(found).items()}
         if not entry:
-            return None
-        counts = {c: sum(counter.values()) for c, counter in entry.items()}
-        posterior = _posterior(counts)
-        low, _ = _mode(counts, rng)
-        step, share = _mode(entry[low], rng)
-        if step == END:
-            return None
-        prediction.low_cluster = low
-        prediction.low_posterior = {str(c): p for c, p in posterior.items()}
-        prediction.step = step
-        prediction.confidence *= posterior[low] * share
-        return prediction
-
-    def _event_step(self, high, likely, coming, position, t, rng, prediction):
-        keys = event_keys(likely)
-        steps = self.index.event_steps
-        counter = steps.get((high, likely, keys[coming], position))
-        if counter is None and coming + 1 < len(keys):
-            counter = steps.get((high, likely, keys[coming + 1], 0))
-        if counter is None:
-            return self._frequent(t, rng, prediction)
-        step, share = _mode(counter, rng)
-        prediction.step = step
-        prediction.confidence *= share
-        return prediction
-
-
-class OneStageIndex:
-    """The one-stage baseline: clusters of primary-action sequences (paper Sec. V, baseline)."""
-
-    def __init__(self, model):
-        clustering = cluster_sequences(
-            [p.primaries for p in model.people],
-            model.options['linkage'],
-            model.options['zero_dispersion'],
-        )
-        self.clustering = clustering
-        dominant = set(clustering.dominant())
-        self.prefix = {}
-        for person, cluster in zip(model.people, clustering.person_cluster):
-            cluster = int(cluster) if dominant else -1
-            if dominant and cluster not in dominant:
-                continue
-            for t, step in enumerate(person.steps):
-                entry = self.prefix.setdefault((t, person.primaries[:t]), {})
-                entry.setdefault(cluster, Counter())[step] += 1
-        self.nearest_cache = {}
-        self.by_time = {}
-        for (t, prefix), entry in self.prefix.items():
-            self.by_time.setdefault(t, {})[prefix] = entry
-
-    def predict(self, predictor, primaries, t, rng):
-        """Most frequent next step of the matching members of the most likely cluster."""
-        entry = self.prefix.get((t, tuple(primaries)))
-        explained = entry is not None
-        if entry is None:
-            found = _nearest(tuple(primaries), self.by_time.get(t, _EMPTY), self.nearest_cache)
-            entry = {c: _sum_counters(v) for c, v in _merge(found).items()}
-        if not entry:
-            return predictor._frequent(t, rng, Prediction((), t, 'one-stage', explained=False))
+            return self._unexplained(t, rng)
         counts = {c: sum(v.values()) for c, v in entry.items()}
         posterior = _posterior(counts)
         cluster, _ = _mode(counts, rng)
         step, share = _mode(entry[cluster], rng)
-        return Prediction(
-            step,
-            t,
-            'one-stage',
-            confidence=posterior[cluster] * share,
-            high_cluster=None if cluster < 0 else cluster,
-            posterior={str(c): p for c, p in posterior.items()},
-            explained=explained,
-        )
+        return Prediction(step, t, self.method, confidence=posterior[cluster] * share,
+                          high_cluster=_cluster_id(cluster), posterior=_labelled(posterior),
+                          explained=explained)
 
 
-def make_predictor(model, method='two-stage'):
-    """The predictor of ``method`` for ``model``."""
-    return Predictor(model, method)
+class MostFrequentPredictor(Predictor):
+    """The most-frequent baseline: the step set most people performed at that time step."""
+
+    method = 'most-frequent'
+
+    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+        """Predict s_{t+1} as the most frequent step set at time step t.
+
+        Parameters
+        ----------
+        history : StepSequence
+            The person's t primary actions and the step set before each (only t is used).
+        rng : random.Random
+            Breaks ties.
+
+        Returns
+        -------
+        Prediction
+            The step set and its share among the training people as confidence; NOOP with
+            confidence 0 if no one got that far. Step None once the task is complete.
+
+        Notes
+        -----
+        A reference method, not in the paper (whose baselines, Sec. V, are the one-stage and
+        the events-only methods); also the last fallback of the other methods before NOOP.
+        """
+        t = len(history.steps)
+        if t >= self.index.total_steps:
+            return self._task_complete(t)
+        step, share = most_frequent_at(self.index, t, rng)
+        return Prediction(step, t, self.method, confidence=share)
+
+
+class MarkovPredictor(Predictor):
+    """The Markov baseline: a first-order Markov chain on step sets."""
+
+    method = 'markov'
+
+    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+        """Predict s_{t+1} as the step set that most often followed s_t in training.
+
+        Parameters
+        ----------
+        history : StepSequence
+            The person's t primary actions and the step set before each (only s_t is used).
+        rng : random.Random
+            Breaks ties.
+
+        Returns
+        -------
+        Prediction
+            The step set and its share among the transitions from s_t as confidence; at t = 0,
+            or after a step set no training person performed before another, the most frequent
+            step set at t. Step None once the task is complete.
+
+        Notes
+        -----
+        A reference method, not in the paper (whose baselines, Sec. V, are the one-stage and
+        the events-only methods).
+        """
+        t = len(history.steps)
+        if t >= self.index.total_steps:
+            return self._task_complete(t)
+        following = self.index.transitions.get(history.steps[-1]) if t else None
+        if following is None:
+            step, share = most_frequent_at(self.index, t, rng)
+        else:
+            step, share = _mode(following, rng)
+        return Prediction(step, t, self.method, confidence=share)
+
+
+PREDICTORS: dict[str, type[Predictor]] = {
+    cls.method: cls
+    for cls in (TwoStagePredictor, EventPredictor, OneStagePredictor, MostFrequentPredictor,
+                MarkovPredictor)
+}
+METHODS = tuple(PREDICTORS)
+"""The methods' names: ('two-stage', 'event', 'one-stage', 'most-frequent', 'markov')."""
+
+
+def make_predictor(model: Model, method: str = 'two-stage',
+                   index: InferenceIndex | None = None) -> Predictor:
+    """The predictor of ``method`` for ``model``.
+
+    Parameters
+    ----------
+    model : Model
+        The trained model.
+    method : str
+        One of ``METHODS``.
+    index : InferenceIndex, optional
+        ``index.build_index(model)`` to share between the predictors of one model (building it
+        takes a tenth to a third of the training time); built when omitted.
+
+    Returns
+    -------
+    Predictor
+        The method's predictor: ``predict(history, rng)`` gives a ``Prediction``.
+
+    Raises
+    ------
+    ValueError
+        If ``method`` is not one of ``METHODS``, or ``index`` was built from another model.
+    """
+    cls = PREDICTORS.get(method)
+    if cls is None:
+        raise ValueError(f'unknown method {method!r} (use one of {METHODS})')
+    return cls(model, index)

@@ -23,7 +23,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from assembly_assist.interfaces import NOOP
-from assembly_assist.method.predictors import make_predictor
+from assembly_assist.method.predictors import Predictor, make_predictor
 from assembly_assist.method.steps import StepSequence, step_key
 from assembly_assist.method.task import Task, TaskError
 
@@ -180,14 +180,26 @@ class OnlineSession:
     restart : bool
         Start the next person at once when the task is complete (infer_node); otherwise the
         session stays complete, predicting nothing (``assembly_assist predict``).
+    predictor : Predictor, optional
+        The predictor of ``method`` for ``model`` to use (it holds no state of a person, so
+        sessions may share one and its caches); made when omitted.
+
+    Raises
+    ------
+    ValueError
+        If ``predictor`` is of another model or method.
     """
 
     def __init__(self, model, method: str = 'two-stage', seed: int = 0,
                  assume_prediction_accepted: bool = True, confidence_threshold: float = 0.0,
-                 restart: bool = True):
+                 restart: bool = True, predictor: Predictor | None = None):
+        if predictor is None:
+            predictor = make_predictor(model, method)
+        elif predictor.model is not model or predictor.method != method:
+            raise ValueError(f'the predictor is of another model or method than {method!r}')
         self.model = model
         self.task = model.task
-        self.predictor = make_predictor(model, method)
+        self.predictor = predictor
         self.rng = random.Random(seed)
         self.assume_prediction_accepted = assume_prediction_accepted
         self.confidence_threshold = confidence_threshold

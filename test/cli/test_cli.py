@@ -56,6 +56,15 @@ def test_bad_input_is_one_clear_line_and_a_non_zero_exit(tmp_path):
     assert token.returncode == 2 and "'cl' was already performed" in token.stderr
     methods = cli('evaluate', *SHELF, '--methods', 'magic', '--out', tmp_path / 'r.json')
     assert methods.returncode == 2 and 'unknown methods' in methods.stderr
+    one = tmp_path / 'one.csv'
+    one.write_text('user,actions\nu1,lr_left cl lr_right cr\n')
+    alone = cli('evaluate', '--task', ROOT / 'config/tasks/shelf_game.yaml', '--demos', one,
+                '--out', tmp_path / 'r.json')
+    assert alone.returncode == 2 and 'at least two users' in alone.stderr
+    unwritable = cli('train', *SHELF, '--out', tmp_path / 'no' / 'such' / 'm.json')
+    assert unwritable.returncode == 2 and 'No such file' in unwritable.stderr
+    for result in (alone, unwritable):
+        assert len(result.stderr.strip().splitlines()) == 1, result.stderr
 
 
 def test_generate(tmp_path):

@@ -1,6 +1,7 @@
 """The online session: every step and acceptance rule of INTERFACES.md (Step semantics)."""
 import pytest
 
+from assembly_assist.method.predictors import make_predictor
 from assembly_assist.method.session import (
     MAX_CHARS,
     PRIMARY,
@@ -174,3 +175,17 @@ def test_abstention_below_the_confidence_threshold():
     assert 0 < prediction.confidence <= 1
     assert prediction.text(prediction.confidence + 1e-9) == ''
     assert prediction.text(prediction.confidence) == 'NOOP'
+
+
+def test_sessions_may_share_a_predictor_of_their_model_and_method(model):
+    shared = make_predictor(model)
+    a = OnlineSession(model, seed=3, predictor=shared)
+    b = OnlineSession(model, seed=3)
+    for token in 'fa p1 p2'.split():
+        a.add(token)
+        b.add(token)
+    assert a.prediction == b.prediction
+    with pytest.raises(ValueError, match='another model or method'):
+        OnlineSession(model, 'markov', predictor=shared)
+    with pytest.raises(ValueError, match='another model or method'):
+        OnlineSession(toy_model(), predictor=shared)
