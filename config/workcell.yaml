@@ -1,6 +1,6 @@
 # Workcell of the fetch planner: a Kinova Gen2 arm (JACO2 6-DOF, j2n6s300) on the assembly table.
 # Frame: j2n6s300_link_base (robot mounting point on the table top, z up, x towards the person).
-# Lengths in metres, angles in radians unless the key ends in _deg. Read by assembly_assist.workcell.
+# Lengths in metres, angles in radians unless the key ends in _deg. Read by assembly_assist.planner.workcell.
 #
 # Storage is on the robot's right (-y). Every part is grasped top-down (tool z axis pointing down):
 # the grasp point is the slot position raised by grasp_height, the tool x axis at the slot's yaw,
