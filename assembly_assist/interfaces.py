@@ -56,6 +56,10 @@ def qos_of_topic(name: str) -> dict:
     return ACTION_QOS
 
 
+class StepTextError(ValueError):
+    """A step text that is not in the format of the prediction topics."""
+
+
 def format_step(parts) -> str:
     """The text of a step set: its part types joined by ``,``, ``NOOP`` when empty."""
     return STEP_SEPARATOR.join(parts) if parts else NOOP
@@ -65,7 +69,7 @@ def parse_step(text: str) -> tuple[str, ...] | None:
     """The part types of a step text; ``()`` for ``NOOP``, None for ``''`` (an abstention).
 
     The inverse of ``format_step``: ASCII whitespace around the text and around each part is
-    ignored; an empty part (``'a,,b'``) is a ValueError.
+    ignored; an empty part (``'a,,b'``) is a StepTextError.
     """
     text = text.strip()
     if not text:
@@ -74,5 +78,5 @@ def parse_step(text: str) -> tuple[str, ...] | None:
         return ()
     parts = tuple(part.strip() for part in text.split(STEP_SEPARATOR))
     if not all(parts):
-        raise ValueError(f'step {text!r} has an empty part type')
+        raise StepTextError(f'step {text!r} has an empty part type')
     return parts

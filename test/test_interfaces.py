@@ -8,6 +8,7 @@ from assembly_assist.interfaces import (
     NOOP,
     QOS,
     TOPICS,
+    StepTextError,
     format_step,
     parse_step,
     qos_of_topic,
@@ -29,7 +30,7 @@ def test_parse_step_ignores_spaces_and_abstains_on_empty_text():
 
 
 def test_parse_step_rejects_an_empty_part():
-    with pytest.raises(ValueError, match='empty part'):
+    with pytest.raises(StepTextError, match='empty part'):
         parse_step('shelf,,long_column')
 
 

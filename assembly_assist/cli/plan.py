@@ -26,7 +26,7 @@ def run(args) -> int:
         Path(args.out).write_text(json.dumps(plan_document(trajectory), indent=1) + '\n')
         if args.plot:
             plot(trajectory, args.plot)
-    except (PlanningError, WorkcellError, KinematicsError, ValueError) as exc:
+    except (PlanningError, WorkcellError, KinematicsError) as exc:
         print(f'assembly_assist plan: error: {exc}', file=sys.stderr)
         return 1
     except OSError as exc:
@@ -50,9 +50,11 @@ def parse_joints(text: str | None) -> list | None:
     try:
         values = [float(item) for item in text.split(',')]
     except ValueError:
-        raise ValueError(f'--from must be 6 comma-separated numbers (rad), got {text!r}') from None
+        raise PlanningError(f'--from must be 6 comma-separated numbers (rad), '
+                            f'got {text!r}') from None
     if len(values) != 6 or not all(math.isfinite(v) for v in values):
-        raise ValueError(f'--from must be 6 finite comma-separated numbers (rad), got {text!r}')
+        raise PlanningError(f'--from must be 6 finite comma-separated numbers (rad), '
+                            f'got {text!r}')
     return values
 
 

@@ -10,7 +10,7 @@ of ``ros2 bag record``. Each person with a primary action is one demonstration.
 """
 from __future__ import annotations
 
-from assembly_assist.interfaces import TOPICS, parse_step
+from assembly_assist.interfaces import TOPICS, StepTextError, parse_step
 from assembly_assist.io.bags import (
     CUSTOM,
     ROLES,
@@ -90,7 +90,7 @@ class _Replay:
     def prediction(self, text):
         try:
             self.history.publish(parse_step(text))
-        except (ValueError, SessionError) as error:
+        except (StepTextError, SessionError) as error:
             raise BagError(f'prediction {text!r}: {error}') from None
 
     def action(self, text, kind):

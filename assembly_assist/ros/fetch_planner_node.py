@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from assembly_assist.interfaces import FETCH_TOPICS, QOS, parse_step
+from assembly_assist.interfaces import FETCH_TOPICS, QOS, StepTextError, parse_step
 from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
 from assembly_assist.planner.fetch_queue import (
     DONE,
@@ -149,7 +149,7 @@ class FetchPlannerNode(Node):
         """Queue one fetch per part type of a predicted step; abstain on NOOP or empty."""
         try:
             parts = list(parse_step(message.data) or ())
-        except ValueError as error:
+        except StepTextError as error:
             self.get_logger().warning(f'ignoring predicted step: {error}')
             return
         if not parts:

@@ -32,22 +32,26 @@ PARAMETERS = {
 }
 
 
+class TrajectoryMessageError(ValueError):
+    """A JointTrajectory message the simulated arm cannot follow."""
+
+
 def parse_trajectory(message: JointTrajectory, start: np.ndarray) -> tuple:
     """Times (n,), positions (n, 6), velocities (n, 6) of a trajectory, in JOINT_NAMES order.
 
     Points without velocities get zeros. If the first point is after t = 0, the current state
-    start is prepended at t = 0. Raises ValueError naming what is wrong.
+    start is prepended at t = 0. Raises TrajectoryMessageError naming what is wrong.
     """
     names = list(message.joint_names)
     if sorted(names) != sorted(JOINT_NAMES):
-        raise ValueError(f'joint names {names} are not {list(JOINT_NAMES)}')
+        raise TrajectoryMessageError(f'joint names {names} are not {list(JOINT_NAMES)}')
     if not message.points:
-        raise ValueError('the trajectory has no points')
+        raise TrajectoryMessageError('the trajectory has no points')
     order = [names.index(name) for name in JOINT_NAMES]
     times, positions, velocities = [], [], []
     for i, point in enumerate(message.points):
         if len(point.positions) != len(names) or len(point.velocities) not in (0, len(names)):
-            raise ValueError(
+            raise TrajectoryMessageError(
                 f'point {i} has {len(point.positions)} positions and {len(point.velocities)} '
                 f'velocities for {len(names)} joints'
             )
@@ -58,9 +62,9 @@ def parse_trajectory(message: JointTrajectory, start: np.ndarray) -> tuple:
         )
     times, positions, velocities = np.array(times), np.array(positions), np.array(velocities)
     if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(velocities))):
-        raise ValueError('the trajectory contains NaN or infinite values')
+        raise TrajectoryMessageError('the trajectory contains NaN or infinite values')
     if np.any(np.diff(times) <= 0.0):
-        raise ValueError('time_from_start is not strictly increasing')
+        raise TrajectoryMessageError('time_from_start is not strictly increasing')
     if times[0] > 0.0:
         times = np.concatenate([[0.0], times])
         positions = np.vstack([start[None], positions])
@@ -107,7 +111,7 @@ class SimArmNode(Node):
         """Start following a trajectory now, or log why it is rejected."""
         try:
             times, positions, velocities = parse_trajectory(message, self.positions)
-        except ValueError as exc:
+        except TrajectoryMessageError as exc:
             self.get_logger().error(f'rejected trajectory: {exc}')
             return
         self.active = (times, positions, velocities, self.get_clock().now())

@@ -41,7 +41,11 @@ from assembly_assist.planner.kinematics import JOINT_NAMES  # noqa: E402
 from assembly_assist.planner.workcell import load_workcell  # noqa: E402
 from assembly_assist.ros import fetch_planner_node  # noqa: E402
 from assembly_assist.ros.fetch_planner_node import FetchPlannerNode  # noqa: E402
-from assembly_assist.ros.sim_arm_node import SimArmNode, parse_trajectory  # noqa: E402
+from assembly_assist.ros.sim_arm_node import (  # noqa: E402
+    SimArmNode,
+    TrajectoryMessageError,
+    parse_trajectory,
+)
 
 from ros_helpers import launcher, node_env  # noqa: E402
 
@@ -184,17 +188,17 @@ def test_parse_trajectory_rejects_malformed_messages():
     wrong = JointTrajectory(
         joint_names=[f'joint_{i}' for i in range(6)], points=[point([0.0] * 6, 1.0)]
     )
-    with pytest.raises(ValueError, match='joint names'):
+    with pytest.raises(TrajectoryMessageError, match='joint names'):
         parse_trajectory(wrong, start)
     nan = JointTrajectory(
         joint_names=list(JOINT_NAMES), points=[point([float('nan')] + [0.0] * 5, 1.0)]
     )
-    with pytest.raises(ValueError, match='NaN'):
+    with pytest.raises(TrajectoryMessageError, match='NaN'):
         parse_trajectory(nan, start)
     backwards = JointTrajectory(
         joint_names=list(JOINT_NAMES), points=[point([0.0] * 6, 1.0), point([0.0] * 6, 0.5)]
     )
-    with pytest.raises(ValueError, match='strictly increasing'):
+    with pytest.raises(TrajectoryMessageError, match='strictly increasing'):
         parse_trajectory(backwards, start)
     reordered = JointTrajectory(
         joint_names=list(reversed(JOINT_NAMES)), points=[point([6, 5, 4, 3, 2, 1.0], 1.0)]
