@@ -271,7 +271,7 @@ def coming_event(votes: HighLevelVotes, high_cluster: Cluster, rng: random.Rando
             boundaries.setdefault(sequence, Counter()).update(counter)
     likely, _ = _mode(sequences, rng)
     (index, start), _ = _mode(boundaries[likely], rng)
-    return ComingEvent(likely, index, start, event_keys(likely)[index])
+    return ComingEvent.of(likely, index, start)
 
 
 def event_start(coming: ComingEvent, history: list[Event], t: int, low_level_context: str) -> int:
@@ -290,6 +290,17 @@ def event_start(coming: ComingEvent, history: list[Event], t: int, low_level_con
         raise ValueError(f'unknown low_level_context {low_level_context!r} '
                          f'(use one of {LOW_LEVEL_CONTEXTS})')
     return min(start, t)
+
+
+class HighStage(NamedTuple):
+    """What steps 1 to 3 found: z_h*, p(z_h | x), the coming event and where it started."""
+
+    high_cluster: Cluster
+    posterior: dict[Cluster, float]
+    coming: ComingEvent
+    start: int
+    """Where the step sets so far within the coming event begin (``event_start``)."""
+    explained: bool
 
 
 @dataclass(slots=True)
@@ -449,29 +460,37 @@ class EventPredictor(Predictor):
         t = len(history.steps)
         if t >= self.index.total_steps:
             return self._task_complete(t)
+        stage = self._high_stage(history, t, rng)
+        if stage is None:
+            return self._unexplained(t, rng)
+        return self._events_only(t, stage, stage.explained, rng)
+
+    def _high_stage(self, history: StepSequence, t: int,
+                    rng: random.Random) -> HighStage | None:
+        """Steps 1 to 3 of the Online Execution Phase; None when no high-level cluster votes."""
         # Step 1: the event sequence of the history.
         found = history_events(history, self.model.task, self.events_from)
         # Step 2: p(z_h | x) and the most likely high-level cluster z_h*.
         votes = high_level_posterior(self.index.high, t, tuple(e.label for e in found),
                                      self.nearest_cache)
         if not votes.counts:
-            return self._unexplained(t, rng)
+            return None
         posterior = votes.posterior()
         high = votes.most_likely(rng)
         # Step 3: z_h*'s most likely event sequence and the coming event.
         coming = coming_event(votes, high, rng)
         start = event_start(coming, found, t, self.low_level_context)
-        return self._events_only(t, high, posterior, coming, t - start, votes.explained, rng)
+        return HighStage(high, posterior, coming, start, votes.explained)
 
-    def _events_only(self, t: int, high: Cluster, posterior: dict[Cluster, float],
-                     coming: ComingEvent, position: int, explained: bool,
+    def _events_only(self, t: int, stage: HighStage, explained: bool,
                      rng: random.Random) -> Prediction:
         """The events-only prediction, else the most frequent step set at t."""
-        found = events_only_step(self.index.high, high, coming, position, rng)
+        high = stage.high_cluster
+        found = events_only_step(self.index.high, high, stage.coming, t - stage.start, rng)
         step, share = most_frequent_at(self.index, t, rng) if found is None else found
-        return Prediction(step, t, self.method, confidence=posterior[high] * share,
-                          high_cluster=_cluster_id(high), posterior=_labelled(posterior),
-                          event=coming.key, explained=explained)
+        return Prediction(step, t, self.method, confidence=stage.posterior[high] * share,
+                          high_cluster=_cluster_id(high), posterior=_labelled(stage.posterior),
+                          event=stage.coming.key, explained=explained)
 
 
 class TwoStagePredictor(EventPredictor):
@@ -510,23 +529,15 @@ class TwoStagePredictor(EventPredictor):
         t = len(history.steps)
         if t >= self.index.total_steps:
             return self._task_complete(t)
-        # Step 1: the event sequence of the history.
-        found = history_events(history, self.model.task, self.events_from)
-        # Step 2: p(z_h | x) and the most likely high-level cluster z_h*.
-        votes = high_level_posterior(self.index.high, t, tuple(e.label for e in found),
-                                     self.nearest_cache)
-        if not votes.counts:
+        stage = self._high_stage(history, t, rng)            # steps 1 to 3
+        if stage is None:
             return self._unexplained(t, rng)
-        posterior = votes.posterior()
-        high = votes.most_likely(rng)
-        # Step 3: z_h*'s most likely event sequence and the coming event.
-        coming = coming_event(votes, high, rng)
-        start = event_start(coming, found, t, self.low_level_context)
-        explained = votes.explained
-        if self.index.low.has_dominant.get(coming.key):
+        explained = stage.explained
+        if self.index.low.has_dominant.get(stage.coming.key):
             # Step 4: p(z_l | x) from the step sets so far within the coming event, and z_l*.
-            low_votes = low_level_posterior(self.index.low, coming.key,
-                                            tuple(history.steps[start:t]), self.nearest_cache)
+            low_votes = low_level_posterior(self.index.low, stage.coming.key,
+                                            tuple(history.steps[stage.start:t]),
+                                            self.nearest_cache)
             explained = explained and low_votes.explained
             if low_votes.counts:
                 low_posterior = low_votes.posterior()
@@ -534,14 +545,16 @@ class TwoStagePredictor(EventPredictor):
                 # Step 5: the most frequent next step set of z_l*'s members.
                 step, share = next_step_set(low_votes, low, rng)
                 if step != END:
+                    high = stage.high_cluster
                     return Prediction(
                         step, t, self.method,
-                        confidence=posterior[high] * (low_posterior[low] * share),
+                        confidence=stage.posterior[high] * (low_posterior[low] * share),
                         high_cluster=_cluster_id(high), low_cluster=low,
-                        posterior=_labelled(posterior), low_posterior=_labelled(low_posterior),
-                        event=coming.key, explained=explained,
+                        posterior=_labelled(stage.posterior),
+                        low_posterior=_labelled(low_posterior),
+                        event=stage.coming.key, explained=explained,
                     )
-        return self._events_only(t, high, posterior, coming, t - start, explained, rng)
+        return self._events_only(t, stage, explained, rng)
 
 
 class OneStagePredictor(Predictor):
