@@ -85,7 +85,6 @@ class _Replay:
         self.assume = assume_prediction_accepted
         self.sessions = []
         self.history = History(task, 'part', assume_prediction_accepted)
-        self.last = None
 
     def prediction(self, text):
         try:
@@ -96,15 +95,13 @@ class _Replay:
     def action(self, text, kind):
         try:
             token = read_token(text)
-            if token == self.last and self.task.is_primary(token):
-                return
+            if token == self.history.last_primary:
+                return                      # ros2 topic pub at 1 Hz
             accepted = self._add(token, kind)
         except SessionError:
             return                          # rejected by the node too: not part of the session
-        if accepted.kind == PRIMARY:
-            self.last = token
-            if accepted.completed:
-                self.next_person()
+        if accepted.completed:
+            self.next_person()
 
     def _add(self, token, kind):
         try:
@@ -120,5 +117,5 @@ class _Replay:
         if self.history.primaries:
             self.sessions.append(self.history.tokens)
         published = self.history.published
-        self.history = History(self.task, 'part', self.assume)
+        self.history = History(self.task, 'part', self.assume, self.history.last_primary)
         self.history.publish(published)

@@ -75,13 +75,17 @@ class History:
     assume_prediction_accepted : bool
         With no secondary action reported before a primary action, the published prediction
         counts as performed.
+    after : str, optional
+        The last primary action of the previous person: until this person performs one, a
+        repeat of it (``ros2 topic pub`` at 1 Hz) is ``repeated``.
     """
 
     def __init__(self, task: Task, abstraction: str = 'part',
-                 assume_prediction_accepted: bool = True):
+                 assume_prediction_accepted: bool = True, after: str | None = None):
         self.task = task
         self.abstraction = abstraction
         self.assume_prediction_accepted = assume_prediction_accepted
+        self.after = after
         self.tokens: tuple[str, ...] = ()
         self.primaries: tuple[str, ...] = ()
         self.steps: tuple[tuple[str, ...], ...] = ()
@@ -98,6 +102,11 @@ class History:
     def complete(self) -> bool:
         """True once every primary action of the task has been performed."""
         return self.time_step >= len(self.task.primary_actions)
+
+    @property
+    def last_primary(self) -> str | None:
+        """The last primary action performed: this person's, else the previous person's."""
+        return self.primaries[-1] if self.primaries else self.after
 
     @property
     def sequence(self) -> StepSequence:
@@ -139,6 +148,9 @@ class History:
         if token in self.primaries:
             raise SessionError('repeated',
                                f'primary action {token!r} was already performed in this session')
+        if token == self.after and not self.primaries:
+            raise SessionError('repeated', f'primary action {token!r} was just performed '
+                                           "(the last one of the previous person's task)")
         performed = self._performed()
         fetched = [t for t in performed if t != NOOP]
         try:
@@ -206,7 +218,6 @@ class OnlineSession:
         self.restart = restart
         self.rejected = Counter(dict.fromkeys(REASONS, 0))
         self.number = 0
-        self._last_primary = None
         self._start_person()
 
     @property
@@ -241,31 +252,25 @@ class OnlineSession:
         SessionError, counted in ``rejected``, for an input the rules refuse.
         """
         try:
-            token = read_token(text)
-            if token == self._last_primary and not self.history.primaries:
-                raise SessionError('repeated', f'primary action {token!r} was just performed '
-                                               "(the last one of the previous person's task)")
-            accepted = self.history.add(token, kind)
+            accepted = self.history.add(read_token(text), kind)
         except SessionError as error:
             self.rejected[error.reason] += 1
             raise
         if accepted.kind == PRIMARY:
-            self._last_primary = token
             if accepted.completed and self.restart:
-                self._start_person()
+                self._start_person(after=accepted.token)
             else:
                 self._predict()
         return accepted
 
     def reset(self) -> None:
         """End the current person's session and start the next one (the random stream goes on)."""
-        self._last_primary = None
         self._start_person()
 
-    def _start_person(self) -> None:
+    def _start_person(self, after: str | None = None) -> None:
         self.number += 1
         self.history = History(self.task, self.model.options['abstraction'],
-                               self.assume_prediction_accepted)
+                               self.assume_prediction_accepted, after)
         self._predict()
 
     def _predict(self) -> None:
