@@ -10,6 +10,9 @@ from __future__ import annotations
 NOOP = 'NOOP'
 STEP_SEPARATOR = ','
 
+# The prediction methods of `assembly_assist evaluate` and `predict` (method/predictors.py).
+METHODS = ('two-stage', 'event', 'one-stage', 'most-frequent', 'markov')
+
 # Default names of infer_node's topics (each is a node parameter of the same key).
 TOPICS = {
     'primary_action_topic': '/assembly/primary_action',

@@ -10,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-METHOD_NAMES = 'two-stage,event,one-stage,most-frequent,markov'
+from assembly_assist.interfaces import METHODS
 
 
 def _csv_list(text):
@@ -56,8 +56,8 @@ def build_parser():
 
     p = sub.add_parser('evaluate', help='leave-one-user-out cross-validation')
     demos_arguments(p)
-    p.add_argument('--methods', type=_csv_list, default=_csv_list(METHOD_NAMES),
-                   help=f'comma list of methods (default {METHOD_NAMES})')
+    p.add_argument('--methods', type=_csv_list, default=list(METHODS),
+                   help=f'comma list of methods (default {",".join(METHODS)})')
     p.add_argument('--trials', type=int, default=100, help='trials of random tie-breaks')
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--out', required=True, help='report JSON to write')
@@ -66,7 +66,7 @@ def build_parser():
 
     p = sub.add_parser('predict', help='next secondary step after a history of tokens')
     p.add_argument('--model', required=True)
-    p.add_argument('--method', default='two-stage', choices=METHOD_NAMES.split(','))
+    p.add_argument('--method', default='two-stage', choices=METHODS)
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('tokens', nargs='*', help='primary and secondary tokens in the order performed')
 

@@ -49,7 +49,7 @@ from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import ClassVar, NamedTuple
 
-from assembly_assist.interfaces import format_step
+from assembly_assist.interfaces import METHODS, format_step
 from assembly_assist.method.distance import distances_to
 from assembly_assist.method.index import (
     END,
@@ -690,8 +690,6 @@ PREDICTORS: dict[str, type[Predictor]] = {
     for cls in (TwoStagePredictor, EventPredictor, OneStagePredictor, MostFrequentPredictor,
                 MarkovPredictor)
 }
-METHODS = tuple(PREDICTORS)
-"""The methods' names: ('two-stage', 'event', 'one-stage', 'most-frequent', 'markov')."""
 
 
 def make_predictor(model: Model, method: str = 'two-stage',
