@@ -1,7 +1,7 @@
 """Helpers of the ROS tests: node processes as ``ros2 run`` starts them, a DDS probe.
 
 Every ROS process of the tests keeps DDS on loopback; each test module picks its own domain id
-(``DOMAIN_ID`` at its top) for its probe and the processes it starts.
+(``DOMAIN_ID = module_domain(offset)`` at its top) for its probe and the processes it starts.
 """
 import os
 import sys
@@ -11,6 +11,14 @@ from pathlib import Path
 from assembly_assist.interfaces import ACTION_QOS, LATCHED_QOS, RESET_SERVICE, TOPICS
 from assembly_assist.ros.node_util import qos_profile, subscriber_qos
 from assembly_assist.ros.processes import local_ros_env, start_process, stop_process
+
+
+def module_domain(offset):
+    """A test module's domain id: ``ASSEMBLY_ASSIST_TEST_DOMAIN_BASE`` (default 60) plus offset.
+
+    Two runs of the suite at once (two working copies) keep apart by giving each its own base.
+    """
+    return int(os.environ.get('ASSEMBLY_ASSIST_TEST_DOMAIN_BASE', '60')) + offset
 
 
 def node_env(domain_id):

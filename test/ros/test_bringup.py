@@ -12,9 +12,9 @@ from pathlib import Path  # noqa: E402
 
 from assembly_assist.ros.processes import start_process, stop_process  # noqa: E402
 
-from ros_helpers import launcher, node_env  # noqa: E402
+from ros_helpers import launcher, module_domain, node_env  # noqa: E402
 
-DOMAIN_ID = 74
+DOMAIN_ID = module_domain(14)
 
 
 def started_pids(log):

@@ -1,12 +1,14 @@
-"""fetch_planner_node and sim_arm_node over real DDS on loopback (in-process nodes, domain 60..68).
+"""fetch_planner_node and sim_arm_node over real DDS on loopback (in-process nodes).
 
-The domain id depends on the process id, so that two runs of this module at the same time
-(e.g. a full test run and a single-module run) do not hear each other.
+The domain id (the test base plus 0..9) depends on the process id, so that two runs of this
+module at the same time (e.g. a full test run and a single-module run) do not hear each other.
 """
 
 import os
 
-DOMAIN_ID = 60 + 2 * (os.getpid() % 5)
+from ros_helpers import module_domain  # noqa: I001
+
+DOMAIN_ID = module_domain(2 * (os.getpid() % 5))
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 

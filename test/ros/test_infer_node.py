@@ -20,9 +20,9 @@ from assembly_assist.io.session_bags import read_session_bags  # noqa: E402
 from assembly_assist.method.session import OnlineSession  # noqa: E402
 
 from helpers import ROOT, offline_texts
-from ros_helpers import node_env  # noqa: E402
+from ros_helpers import module_domain, node_env  # noqa: E402
 
-DOMAIN_ID = 71
+DOMAIN_ID = module_domain(11)
 
 
 def role(task, token):

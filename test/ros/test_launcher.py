@@ -9,9 +9,9 @@ import pytest  # noqa: E402
 import yaml  # noqa: E402
 
 from helpers import ROOT
-from ros_helpers import launcher, node_env  # noqa: E402
+from ros_helpers import launcher, module_domain, node_env  # noqa: E402
 
-DOMAIN_ID = 73
+DOMAIN_ID = module_domain(13)
 
 
 def test_every_node_has_a_launcher_where_ros2_run_looks():
