@@ -2,11 +2,14 @@
 # Frame: j2n6s300_link_base (robot mounting point on the table top, z up, x towards the person).
 # Lengths in metres, angles in radians unless the key ends in _deg. Read by assembly_assist.planner.workcell.
 #
-# Storage is on the robot's right (-y). Every part is grasped top-down (tool z axis pointing down):
+# Storage is on the robot's right (-y), the staging tray on its left (+y), the person beyond the
+# table edge (+x). Every part is grasped top-down (tool z axis pointing down):
 # the grasp point is the slot position raised by grasp_height, the tool x axis at the slot's yaw,
 # optionally turned about the tool axis by any of tool_rotations_deg (the planner picks the one
 # needing the least joint motion). Pre-grasp: approach_distance above the grasp; lift: lift_height
 # above it. Slots of a type are taken in turn; after the last one the first again (storage refilled).
+# A part's size is its bounding box as it stands in a slot (x along the slot's yaw, y across, z up
+# from the slot position), for the collision checks and the tilt and speed limits of the part.
 
 home: [4.8047, 2.9248, 1.0020, 4.2032, 1.4458, 1.3233]   # Kinova's home; tool at (0.213, -0.257, 0.507)
 
@@ -33,12 +36,33 @@ handover:                     # tool pose where the person takes the part: in fr
   retreat: [-0.10, 0.0, 0.05]   # retreat waypoint = handover + retreat, then back home
   dwell: 1.0                    # s at rest at the handover
 
+tray:                         # staging tray: parts placed ahead of need, within the person's reach
+  # and the arm's, as in a kitting cell. A part is put down as it is picked (top-down, its base at
+  # the slot position, the slot's yaw); requested fetches still go to the handover.
+  slots:
+    - {name: tray_1, position: [0.50, 0.02, 0.02], yaw_deg: 90}
+    - {name: tray_2, position: [0.50, 0.18, 0.02], yaw_deg: 90}
+    - {name: tray_3, position: [0.50, 0.34, 0.02], yaw_deg: 90}
+
+safety:
+  person_zone:                # inside this radius of the handover or a tray slot the tool and the
+    radius: 0.30              # carried part's far end move no faster than max_speed (m, m/s), in the
+    max_speed: 0.25           # spirit of ISO/TS 15066 speed and separation monitoring
+  max_tilt_deg: 20            # the carried part stays within this of upright
+  clearance: 0.01             # m kept between the arm (or the carried part) and every obstacle
+  obstacles:                  # boxes: centre and size (m), axis-aligned in the base frame
+    - {name: table, centre: [0.30, -0.10, -0.02], size: [1.10, 1.30, 0.04]}
+    - {name: storage_rack, centre: [0.10, -0.50, 0.03], size: [0.40, 0.10, 0.06]}
+    - {name: tray, centre: [0.50, 0.18, 0.01], size: [0.30, 0.50, 0.02]}
+    - {name: person, centre: [1.05, 0.00, 0.30], size: [0.40, 1.00, 1.60]}
+
 default_task: shelf_game
 
 tasks:
   shelf_game:
     long_column:              # 0.30 m columns standing in a rack: any rotation about the tool axis
       grasp_height: 0.25
+      size: [0.04, 0.04, 0.30]
       approach_distance: 0.10
       lift_height: 0.10
       tool_rotations_deg: [0, 30, 60, 90, 120, 150, 180, 210, 240, 270, 300, 330]
@@ -47,6 +71,7 @@ tasks:
         - {name: long_column_2, position: [0.05, -0.50, 0.0], yaw_deg: 0}
     short_column:             # 0.15 m columns standing in the same rack
       grasp_height: 0.12
+      size: [0.04, 0.04, 0.15]
       approach_distance: 0.10
       lift_height: 0.10
       tool_rotations_deg: [0, 30, 60, 90, 120, 150, 180, 210, 240, 270, 300, 330]
@@ -55,6 +80,7 @@ tasks:
         - {name: short_column_2, position: [0.25, -0.50, 0.0], yaw_deg: 0}
     shelf:                    # a stack of five 18 mm boards, taken from the top
       grasp_height: 0.009
+      size: [0.15, 0.30, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
@@ -68,6 +94,7 @@ tasks:
   bookcase:
     long_board:               # a stack of two side boards
       grasp_height: 0.009
+      size: [0.15, 0.60, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
@@ -76,6 +103,7 @@ tasks:
         - {name: long_board_2, position: [0.10, -0.45, 0.0], yaw_deg: 90}
     short_board:              # a stack of two top/bottom boards
       grasp_height: 0.009
+      size: [0.15, 0.40, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
@@ -84,6 +112,7 @@ tasks:
         - {name: short_board_2, position: [0.30, -0.42, 0.0], yaw_deg: 90}
     connector:                # 30 mm cubes in a tray: any quarter turn
       grasp_height: 0.015
+      size: [0.03, 0.03, 0.03]
       approach_distance: 0.08
       lift_height: 0.06
       tool_rotations_deg: [0, 90, 180, 270]
@@ -94,6 +123,7 @@ tasks:
         - {name: connector_4, position: [0.03, -0.54, 0.0], yaw_deg: 0}
     shelf:                    # a stack of three shelves
       grasp_height: 0.009
+      size: [0.15, 0.38, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]

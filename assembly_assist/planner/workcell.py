@@ -1,4 +1,6 @@
-"""Workcell of the fetch planner: storage slots per part type and task, handover, home, limits.
+"""Workcell of the fetch planner: storage, handover, staging tray, home, limits, safety model.
+
+The safety model holds the obstacles, the person's zone and the carried part's allowed tilt.
 
 `load_workcell` reads and checks the YAML (structure, types, sizes, limits). Whether the arm
 reaches every slot is checked when a FetchPlanner is built on it (that needs the kinematics).
@@ -44,6 +46,7 @@ class PartType:
     lift_height: float
     tool_rotations: tuple
     slots: tuple
+    size: np.ndarray  # bounding box in its slot (m): x along the slot's yaw, y across, z up
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,30 @@ class Handover:
     approach: np.ndarray
     retreat: np.ndarray
     dwell: float
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An axis-aligned box (table, storage rack, tray, person): centre and size (m)."""
+
+    name: str
+    centre: np.ndarray
+    size: np.ndarray
+
+
+@dataclass(frozen=True)
+class Safety:
+    """Limits near the person (radius m, speed m/s), tilt of the carried part (rad), obstacles.
+
+    The person's zone is a ball of ``person_radius`` around the handover and every tray slot;
+    ``clearance`` (m) is kept between the arm, or the carried part, and every obstacle.
+    """
+
+    person_radius: float
+    person_max_speed: float
+    max_tilt: float
+    clearance: float
+    obstacles: tuple
 
 
 @dataclass(frozen=True)
@@ -71,6 +98,8 @@ class Workcell:
     ik_restarts: int
     random_seed: int
     handover: Handover
+    tray: tuple  # Slot per place of the staging tray, where predicted parts are put down
+    safety: Safety
     default_task: str
     tasks: dict
 
@@ -97,6 +126,8 @@ def _parse(path: Path, data) -> Workcell:
             'grasp_dwell',
             'ik',
             'handover',
+            'tray',
+            'safety',
             'default_task',
             'tasks',
         ),
@@ -126,7 +157,8 @@ def _parse(path: Path, data) -> Workcell:
     if not tasks:
         raise WorkcellError('tasks is empty')
     parsed_tasks = {str(name): _task(parts, f'tasks.{name}') for name, parts in tasks.items()}
-    _unique_slot_names(parsed_tasks)
+    tray = _tray(top['tray'])
+    _unique_slot_names(parsed_tasks, tray)
     default_task = str(top['default_task'])
     if default_task not in parsed_tasks:
         raise WorkcellError(
@@ -155,6 +187,8 @@ def _parse(path: Path, data) -> Workcell:
         ik_restarts=_integer(ik['restarts'], 'ik.restarts', minimum=0),
         random_seed=_integer(ik['random_seed'], 'ik.random_seed', minimum=0),
         handover=_handover(top['handover']),
+        tray=tray,
+        safety=_safety(top['safety']),
         default_task=default_task,
         tasks=parsed_tasks,
     )
@@ -173,6 +207,51 @@ def _handover(data) -> Handover:
         approach=_vector(entry['approach'], 'handover.approach', 3),
         retreat=_vector(entry['retreat'], 'handover.retreat', 3),
         dwell=_number(entry['dwell'], 'handover.dwell', minimum=0.0),
+    )
+
+
+def _tray(data) -> tuple:
+    """Slots of the staging tray from its YAML mapping."""
+    entry = _mapping(data, 'tray', required=('slots',))
+    slots = entry['slots']
+    if not isinstance(slots, list) or not slots:
+        raise WorkcellError('tray.slots must be a non-empty list')
+    return tuple(_slot(slot, f'tray.slots[{i}]') for i, slot in enumerate(slots))
+
+
+def _safety(data) -> Safety:
+    """Safety model from its YAML mapping."""
+    entry = _mapping(
+        data, 'safety', required=('person_zone', 'max_tilt_deg', 'clearance', 'obstacles')
+    )
+    zone = _mapping(entry['person_zone'], 'safety.person_zone', required=('radius', 'max_speed'))
+    obstacles = entry['obstacles']
+    if not isinstance(obstacles, list):
+        raise WorkcellError('safety.obstacles must be a list')
+    parsed = tuple(_obstacle(o, f'safety.obstacles[{i}]') for i, o in enumerate(obstacles))
+    names = [o.name for o in parsed]
+    if len(set(names)) != len(names):
+        raise WorkcellError('safety.obstacles: two obstacles share a name')
+    return Safety(
+        person_radius=_number(zone['radius'], 'safety.person_zone.radius', minimum=0.0),
+        person_max_speed=_number(
+            zone['max_speed'], 'safety.person_zone.max_speed', positive=True
+        ),
+        max_tilt=math.radians(
+            _number(entry['max_tilt_deg'], 'safety.max_tilt_deg', positive=True)
+        ),
+        clearance=_number(entry['clearance'], 'safety.clearance', minimum=0.0),
+        obstacles=parsed,
+    )
+
+
+def _obstacle(data, where: str) -> Obstacle:
+    """One box obstacle from its YAML mapping."""
+    entry = _mapping(data, where, required=('name', 'centre', 'size'))
+    return Obstacle(
+        name=str(entry['name']),
+        centre=_vector(entry['centre'], f'{where}.centre', 3),
+        size=_vector(entry['size'], f'{where}.size', 3, positive=True),
     )
 
 
@@ -195,6 +274,7 @@ def _part(name: str, data, where: str) -> PartType:
             'lift_height',
             'tool_rotations_deg',
             'slots',
+            'size',
         ),
     )
     rotations = entry['tool_rotations_deg']
@@ -214,6 +294,7 @@ def _part(name: str, data, where: str) -> PartType:
             math.radians(_number(r, f'{where}.tool_rotations_deg')) for r in rotations
         ),
         slots=tuple(_slot(slot, f'{where}.slots[{i}]') for i, slot in enumerate(slots)),
+        size=_vector(entry['size'], f'{where}.size', 3, positive=True),
     )
 
 
@@ -227,10 +308,11 @@ def _slot(data, where: str) -> Slot:
     )
 
 
-def _unique_slot_names(tasks: dict) -> None:
-    """Raise WorkcellError if two slots of one task share a name."""
+def _unique_slot_names(tasks: dict, tray: tuple) -> None:
+    """Raise WorkcellError if two slots of one task (storage or tray) share a name."""
     for task, parts in tasks.items():
         names = [slot.name for part in parts.values() for slot in part.slots]
+        names += [slot.name for slot in tray]
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
             raise WorkcellError(f'task {task}: slot names used twice: {", ".join(duplicates)}')

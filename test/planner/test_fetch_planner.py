@@ -233,6 +233,19 @@ def test_unreachable_slot_fails_at_load_naming_it(tmp_path):
             lambda d: d['tasks']['shelf_game']['shelf'].update(slots=[]),
             'slots must be a non-empty list',
         ),
+        (lambda d: d['tray']['slots'][0].update(name='shelf_2'), 'used twice: shelf_2'),
+        (lambda d: d['tray'].update(slots=[]), 'tray.slots must be a non-empty list'),
+        (lambda d: d.pop('safety'), 'lacks safety'),
+        (
+            lambda d: d['safety']['obstacles'][0].update(size=[1.0, 0.0, 1.0]),
+            r'obstacles\[0\].size\[1\] must be positive',
+        ),
+        (lambda d: d['safety']['obstacles'][1].update(name='table'), 'share a name'),
+        (
+            lambda d: d['safety']['person_zone'].update(max_speed=float('nan')),
+            'max_speed must be a finite number',
+        ),
+        (lambda d: d['tasks']['bookcase']['connector'].pop('size'), 'connector lacks size'),
     ],
 )
 def test_malformed_workcell_is_a_clear_error(tmp_path, edit, message):
