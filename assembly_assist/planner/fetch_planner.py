@@ -28,7 +28,7 @@ from assembly_assist.planner.trajectory import (
 )
 from assembly_assist.planner.workcell import PartType, Slot, Workcell, WorkcellError, load_workcell
 
-CARTESIAN_WAYPOINTS = ('pre_grasp', 'grasp', 'lift', 'carry', 'handover', 'retreat')
+CARTESIAN_WAYPOINTS = ('pre_grasp', 'grasp', 'lift', 'carry', 'release', 'retreat')
 #: A validated trajectory puts the tool within these of every Cartesian waypoint (m, rad).
 POSITION_TOLERANCE = 1e-3
 ROTATION_TOLERANCE = math.radians(1.0)
@@ -124,7 +124,7 @@ class FetchPlanner:
             ('grasp', grasps, True),
             ('lift', translated(grasps, np.array([0.0, 0.0, part.lift_height])), True),
             ('carry', translated(handover.pose[None], handover.approach), False),
-            ('handover', handover.pose[None], False),
+            ('release', handover.pose[None], False),
             ('retreat', translated(handover.pose[None], handover.retreat), False),
         ]
         joints, poses = [], []
@@ -200,8 +200,8 @@ class FetchPlanner:
         except TrajectoryError as exc:
             raise PlanningError(f'invalid trajectory: {exc}') from None
         names = [w.name for w in trajectory.waypoints]
-        if 'handover' not in names:
-            raise PlanningError('invalid trajectory: it has no handover waypoint')
+        if 'release' not in names:
+            raise PlanningError('invalid trajectory: it has no release waypoint')
         at = np.array([trajectory.positions[w.index] for w in trajectory.waypoints])
         if not np.allclose(at, [w.positions for w in trajectory.waypoints], rtol=0.0, atol=1e-9):
             raise PlanningError('invalid trajectory: a waypoint is not on the trajectory')
@@ -262,7 +262,7 @@ class FetchPlanner:
 
     def _dwell(self, waypoint: str) -> float:
         """Time at rest at a waypoint (s): fingers closing at the grasp, the person taking it."""
-        return {'grasp': self.workcell.grasp_dwell, 'handover': self.workcell.handover.dwell}.get(
+        return {'grasp': self.workcell.grasp_dwell, 'release': self.workcell.handover.dwell}.get(
             waypoint, 0.0
         )
 

@@ -64,7 +64,7 @@ def test_every_fetch_is_valid_and_passes_through_the_handover(planner, fresh):
             == trajectory.velocities.shape
             == trajectory.accelerations.shape
         )
-        at = trajectory.positions[trajectory.waypoint('handover').index]
+        at = trajectory.positions[trajectory.waypoint('release').index]
         position, rotation = kinematics.pose_errors(kinematics.forward(planner.arm, at), handover)
         assert position <= 1e-3 and rotation <= math.radians(1.0)
         assert np.allclose(trajectory.positions[0], planner.workcell.home)
@@ -188,7 +188,7 @@ def test_slot_index_out_of_range_is_refused(planner, fresh):
 def test_validation_rejects_a_trajectory_missing_the_handover(planner, fresh):
     trajectory = planner.plan('shelf', slot=0)
     planner.validate(trajectory)
-    index = [w.name for w in trajectory.waypoints].index('handover')
+    index = [w.name for w in trajectory.waypoints].index('release')
     moved = dataclasses.replace(
         trajectory.waypoints[index],
         pose=kinematics.pose([0.5, -0.15, 0.352], [0.0, math.pi / 2, 0.0]),
@@ -197,7 +197,7 @@ def test_validation_rejects_a_trajectory_missing_the_handover(planner, fresh):
         trajectory,
         waypoints=trajectory.waypoints[:index] + (moved,) + trajectory.waypoints[index + 1 :],
     )
-    with pytest.raises(PlanningError, match='misses handover by 2.00 mm'):
+    with pytest.raises(PlanningError, match='misses release by 2.00 mm'):
         planner.validate(shifted)
     fast = dataclasses.replace(trajectory, velocities=trajectory.velocities * 2)
     with pytest.raises(PlanningError, match='velocity limit'):
@@ -310,7 +310,7 @@ def test_cli_writes_the_plan_and_plot(tmp_path, monkeypatch):
         len(p['positions']) == len(p['velocities']) == len(p['accelerations']) == 6
         for p in document['points']
     )
-    handover = next(w for w in document['waypoints'] if w['name'] == 'handover')
+    handover = next(w for w in document['waypoints'] if w['name'] == 'release')
     assert handover['pose']['position'] == pytest.approx([0.50, -0.15, 0.35], abs=1e-6)
     assert (tmp_path / 'plan.png').read_bytes()[:4] == b'\x89PNG'
 
