@@ -19,6 +19,7 @@ TOPICS = {
     'secondary_action_topic': '/assembly/secondary_action',
     'prediction_topic': '/assembly/predicted_secondary_action',
     'status_topic': '/assembly/prediction_status',
+    'predicted_steps_topic': '/assembly/predicted_steps',
 }
 INPUT_KEYS = ('primary_action_topic', 'secondary_action_topic')
 RESET_SERVICE = '/assembly/reset'
@@ -30,6 +31,10 @@ FETCH_TOPICS = {
     'fetch_status_topic': '/assembly/fetch_status',
     'joint_states_topic': '/joint_states',
     'trajectory_topic': '/joint_trajectory_controller/joint_trajectory',
+    'gripper_topic': '/gripper_controller/joint_trajectory',
+    'fetch_cancel_topic': '/assembly/fetch_cancel',
+    'robot_description_topic': '/robot_description',
+    'markers_topic': '/assembly/workcell_markers',
 }
 
 # QoS of each topic as in INTERFACES.md, in rosbag2's metadata vocabulary.
@@ -48,6 +53,11 @@ QOS = {
     'fetch_status_topic': ACTION_QOS,
     'joint_states_topic': SENSOR_QOS,
     'trajectory_topic': ACTION_QOS,
+    'predicted_steps_topic': LATCHED_QOS,
+    'gripper_topic': ACTION_QOS,
+    'fetch_cancel_topic': ACTION_QOS,
+    'robot_description_topic': LATCHED_QOS,
+    'markers_topic': LATCHED_QOS,
 }
 
 

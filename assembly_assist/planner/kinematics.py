@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 JOINT_NAMES = tuple(f'j2n6s300_joint_{i}' for i in range(1, 7))
+FINGER_NAMES = tuple(f'j2n6s300_joint_finger_{i}' for i in range(1, 4))  # kinova-ros names
 TOOL_LINK = 'j2n6s300_end_effector'
 TWO_PI = 2.0 * math.pi
 

@@ -39,7 +39,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E
 from assembly_assist.io.resources import bundled_path  # noqa: E402
 from assembly_assist.planner import kinematics  # noqa: E402
 from assembly_assist.planner.fetch_planner import PlanningError  # noqa: E402
-from assembly_assist.planner.kinematics import JOINT_NAMES  # noqa: E402
+from assembly_assist.planner.kinematics import FINGER_NAMES, JOINT_NAMES  # noqa: E402
 from assembly_assist.planner.workcell import load_workcell  # noqa: E402
 from assembly_assist.ros import fetch_planner_node  # noqa: E402
 from assembly_assist.ros.fetch_planner_node import FetchPlannerNode  # noqa: E402
@@ -81,6 +81,9 @@ class Probe:
         self.raw_trajectory = self.node.create_publisher(
             JointTrajectory, '/joint_trajectory_controller/joint_trajectory', RELIABLE
         )
+        self.gripper = self.node.create_publisher(
+            JointTrajectory, '/gripper_controller/joint_trajectory', RELIABLE
+        )
         self.trajectories, self.statuses, self.joint_states = [], [], []
         self.lock = threading.Lock()
         self.node.create_subscription(
@@ -112,9 +115,13 @@ class Probe:
                     return status, values
         return None
 
-    def latest_joints(self):
+    def latest_joints(self, names=JOINT_NAMES):
+        """The latest positions of the named joints (the arm's by default), or None."""
         with self.lock:
-            return np.array(self.joint_states[-1].position) if self.joint_states else None
+            if not self.joint_states:
+                return None
+            state = self.joint_states[-1]
+        return np.array([state.position[list(state.name).index(n)] for n in names])
 
 
 @pytest.fixture(scope='module')
@@ -221,6 +228,30 @@ def test_sim_arm_ignores_malformed_trajectories(ros):
     assert np.allclose(probe.latest_joints(), workcell.home)
     with probe.lock:
         assert len(probe.statuses) == 0  # the planner did not react to raw trajectories
+
+
+def test_sim_arm_follows_finger_trajectories_and_publishes_the_fingers(ros):
+    probe, workcell = ros
+    assert np.allclose(probe.latest_joints(FINGER_NAMES), 0.0)  # the fingers start open
+    probe.gripper.publish(
+        JointTrajectory(joint_names=list(FINGER_NAMES), points=[point([0.9, 1.0, 1.1], 0.3)])
+    )
+    wait_for(
+        lambda: np.allclose(probe.latest_joints(FINGER_NAMES), [0.9, 1.0, 1.1]),
+        10,
+        'the closed fingers in the joint states',
+    )
+    assert np.allclose(probe.latest_joints(), workcell.home)  # the arm is not moved by them
+    probe.gripper.publish(  # an arm trajectory on the gripper topic is refused
+        JointTrajectory(joint_names=list(JOINT_NAMES), points=[point([1.0] * 6, 0.3)])
+    )
+    probe.gripper.publish(
+        JointTrajectory(joint_names=list(FINGER_NAMES), points=[point([0.0] * 3, 0.3)])
+    )
+    wait_for(
+        lambda: np.allclose(probe.latest_joints(FINGER_NAMES), 0.0), 10, 'the fingers opened'
+    )
+    assert np.allclose(probe.latest_joints(), workcell.home)
 
 
 def test_unknown_part_reports_failure_with_reason(ros):
