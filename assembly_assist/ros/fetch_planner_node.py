@@ -10,6 +10,7 @@ into joint vectors, and their outcomes into status messages.
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
 from builtin_interfaces.msg import Duration
@@ -20,6 +21,7 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from assembly_assist.interfaces import FETCH_TOPICS, QOS, StepTextError, parse_step
+from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
 from assembly_assist.planner.fetch_queue import (
     DONE,
@@ -55,6 +57,9 @@ PARAMETERS = {
         FETCH_TOPICS['joint_states_topic'], 'the arm joint states (sensor data QoS)'
     ),
     'trajectory_topic': Parameter(FETCH_TOPICS['trajectory_topic'], 'JointTrajectory out'),
+    'robot_description_topic': Parameter(
+        FETCH_TOPICS['robot_description_topic'], 'the URDF (latched), as robot_state_publisher'
+    ),
     'arrival_tolerance': Parameter(
         0.01,
         'rad: joint states this close to the final point count as arrived',
@@ -140,6 +145,9 @@ class FetchPlannerNode(Node):
             qos_profile(QOS['joint_states_topic']),
         )
         self.create_timer(0.05, self.tick)
+        self.create_publisher(
+            String, value['robot_description_topic'], qos_profile(QOS['robot_description_topic'])
+        ).publish(String(data=Path(value['urdf'] or bundled_path(ARM_URDF)).read_text()))
         self.get_logger().info(
             f'planning fetches for task {self.planner.task} '
             f'(parts: {", ".join(self.planner.parts)})'

@@ -230,6 +230,19 @@ def test_sim_arm_ignores_malformed_trajectories(ros):
         assert len(probe.statuses) == 0  # the planner did not react to raw trajectories
 
 
+def test_planner_publishes_the_urdf_latched(ros):
+    probe, _ = ros
+    late = []  # a subscriber that joins after the node started still gets it (transient local)
+    latched = QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    probe.node.create_subscription(String, '/robot_description', late.append, latched)
+    wait_for(lambda: late, 10, 'the robot description')
+    assert late[0].data == bundled_path('models/j2n6s300.urdf').read_text()
+
+
 def test_sim_arm_follows_finger_trajectories_and_publishes_the_fingers(ros):
     probe, workcell = ros
     assert np.allclose(probe.latest_joints(FINGER_NAMES), 0.0)  # the fingers start open
