@@ -12,17 +12,19 @@ import pytest
 PACKAGE = Path(__file__).resolve().parent.parent / 'assembly_assist'
 
 # layer -> the layers its modules may import (itself included). interfaces <- method <- io <-
-# ros / cli, and planner <- ros / cli; the planner reads its files through io.resources only.
+# ros / cli, and planner <- ros / cli; the planner reads its files through io.resources only;
+# anticipation (the fetch scheduler, the simulation) <- ros / cli / bench.
 ALLOWED = {
     'interfaces': {'interfaces'},
     'method': {'interfaces', 'method'},
     'io': {'interfaces', 'method', 'io'},
     'planner': {'interfaces', 'io.resources', 'planner'},
-    'ros': {'interfaces', 'method', 'io', 'planner', 'ros'},
-    'cli': {'interfaces', 'method', 'io', 'planner', 'ros', 'cli'},
-    'bench': {'interfaces', 'method', 'io', 'planner', 'ros', 'bench'},
+    'anticipation': {'interfaces', 'method', 'io', 'planner', 'anticipation'},
+    'ros': {'interfaces', 'method', 'io', 'planner', 'anticipation', 'ros'},
+    'cli': {'interfaces', 'method', 'io', 'planner', 'anticipation', 'ros', 'cli'},
+    'bench': {'interfaces', 'method', 'io', 'planner', 'anticipation', 'ros', 'bench'},
 }
-PURE = ('interfaces', 'method', 'io', 'planner')
+PURE = ('interfaces', 'method', 'io', 'planner', 'anticipation')
 
 
 def modules():

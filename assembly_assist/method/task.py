@@ -6,9 +6,15 @@ parts). Each secondary action brings one part type.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from assembly_assist.interfaces import NOOP
+
+#: The keys of a task's optional ``timing`` mapping, seconds a person takes (the simulation's
+#: timing model, ``anticipation.timing``): a connection, a part they fetch themselves, a part
+#: taken from the staging tray or the handover.
+TIMING_KEYS = ('connect', 'fetch', 'take')
 
 
 class TaskError(ValueError):
@@ -23,6 +29,7 @@ class Task:
     is accepted wherever a secondary token is (it brings itself). The optional ``needs`` maps
     each primary action to the part types it needs (a sorted tuple), for events cut by what the
     connections need rather than by what was fetched (model option ``events_from: needs``).
+    The optional ``timing`` maps some of ``TIMING_KEYS`` to seconds (``check_timing``).
     """
 
     name: str
@@ -30,6 +37,7 @@ class Task:
     primary_actions: tuple
     secondary_actions: dict = field(hash=False)
     needs: dict = field(default_factory=dict, hash=False)
+    timing: dict = field(default_factory=dict, hash=False)
     extra: dict = field(default_factory=dict, hash=False, compare=False)
 
     def __post_init__(self):
@@ -59,6 +67,7 @@ class Task:
                 raise TaskError(f'task {self.name}: primary action {action!r} needs '
                                 f'undeclared parts {unknown}' if unknown else
                                 f'task {self.name}: primary action {action!r} needs no part')
+        check_timing(self.timing, f'task {self.name}')
         object.__setattr__(self, '_primary', frozenset(self.primary_actions))
         object.__setattr__(self, '_brings', dict(self.secondary_actions,
                                                  **{p: p for p in self.parts}))
@@ -90,7 +99,26 @@ class Task:
                     secondary_actions=dict(self.secondary_actions))
         if self.needs:
             data['needs'] = {a: list(p) for a, p in self.needs.items()}
+        if self.timing:
+            data['timing'] = dict(self.timing)
         return data
+
+
+def check_timing(timing, where):
+    """Raise TaskError unless ``timing`` maps some of ``TIMING_KEYS`` to positive finite seconds.
+
+    ``where`` starts the message (e.g. ``'task shelf_game'``, ``'--take-time'``).
+    """
+    if not isinstance(timing, dict):
+        raise TaskError(f'{where}: "timing" must map {"/".join(TIMING_KEYS)} to seconds')
+    unknown = sorted(set(timing) - set(TIMING_KEYS))
+    if unknown:
+        raise TaskError(f'{where}: unknown timing keys {unknown} (use {", ".join(TIMING_KEYS)})')
+    for key, value in timing.items():
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value) or value <= 0):
+            raise TaskError(f'{where}: timing {key} must be a positive number of seconds '
+                            f'(got {value!r})')
 
 
 def task_from_dict(data, source='<task>'):
@@ -110,13 +138,17 @@ def task_from_dict(data, source='<task>'):
     needs = data.get('needs', {})
     if not isinstance(needs, dict) or not all(isinstance(v, list) for v in needs.values()):
         raise TaskError(f'{source}: "needs" must map primary action -> list of part types')
+    timing = data.get('timing', {})
+    if not isinstance(timing, dict):
+        raise TaskError(f'{source}: "timing" must map {"/".join(TIMING_KEYS)} to seconds')
     extra = {k: v for k, v in data.items()
-             if k not in ('name', 'parts', 'primary_actions', 'secondary_actions', 'needs')}
+             if k not in ('name', 'parts', 'primary_actions', 'secondary_actions', 'needs',
+                          'timing')}
     try:
         return Task(name=data['name'], parts=tuple(data['parts']),
                     primary_actions=tuple(data['primary_actions']),
                     secondary_actions={str(k): str(v) for k, v in secondary.items()},
                     needs={str(k): tuple(sorted(map(str, v))) for k, v in needs.items()},
-                    extra=extra)
+                    timing={str(k): v for k, v in timing.items()}, extra=extra)
     except TaskError as error:
         raise TaskError(f'{source}: {error}') from None

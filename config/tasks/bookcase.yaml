@@ -90,3 +90,5 @@ needs:
   sh5_l2: [shelf]
   sh5_r1: [shelf]
   sh5_r2: [shelf]
+# No `timing:` key: no bookcase round times exist (the task is reconstructed), so
+# `assembly_assist simulate` uses the defaults of anticipation/timing.py (from the shelf game).

@@ -30,3 +30,10 @@ needs:
   s4r: [shelf]
   s5l: [shelf]
   s5r: [shelf]
+# Seconds a person takes, for `assembly_assist simulate` (anticipation/timing.py says how these
+# come from this task's data: the median fastest round of rounds 5-7, 44 s, over its 21 actions;
+# a part taken from the tray or the handover: MTM-1 reach, grasp, move, release).
+timing:
+  connect: 2.1
+  fetch: 2.1
+  take: 1.1

@@ -1,0 +1,97 @@
+"""How long the arm's fetches take, for the simulation: from the real planner, or a constant.
+
+A fetch is named by where the arm starts (``HOME`` or the destination of its previous fetch: a
+fetch ends after its retreat from where it put the part down, not at home), the part type, the
+storage slot it is taken from (an index into the part type's slots, taken in turn) and its
+destination (a tray slot or the handover). Its ``FetchTime`` is the duration (the arm is busy
+until then) and the release time (the part is down and can be taken), seconds after the start.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from assembly_assist.anticipation.scheduler import HANDOVER
+
+HOME = 'home'
+
+
+class FetchTimeError(ValueError):
+    """A fetch time that cannot be given (a part or slot the workcell lacks, a bad constant)."""
+
+
+class FetchTime(NamedTuple):
+    """Seconds after the start: the arm is free at ``duration``, the part down at ``release``."""
+
+    duration: float
+    release: float
+
+
+class ConstantFetchTimes:
+    """Every fetch takes ``seconds`` and releases its part at the end (``--fetch-seconds``).
+
+    For a task without a workcell: one storage slot per part type, a tray of ``tray_slots``
+    slots called ``tray_1``, ``tray_2``, ...
+    """
+
+    def __init__(self, seconds: float, tray_slots: int = 3):
+        if not seconds >= 0.0 or seconds == float('inf'):
+            raise FetchTimeError(f'fetch seconds must be a finite number >= 0 (got {seconds})')
+        if tray_slots < 0:
+            raise FetchTimeError(f'tray slots must be >= 0 (got {tray_slots})')
+        self.seconds = float(seconds)
+        self.tray = tuple(f'tray_{i + 1}' for i in range(tray_slots))
+
+    def storage_slots(self, part: str) -> int:
+        """One storage slot per part type."""
+        return 1
+
+    def fetch(self, place: str, part: str, slot: int, destination: str) -> FetchTime:
+        """The constant, whatever the fetch."""
+        return FetchTime(self.seconds, self.seconds)
+
+
+class PlannerFetchTimes:
+    """The durations the fetch planner computes, cached per (start place, part, slot, destination).
+
+    ``planner`` is a ``planner.fetch_planner.FetchPlanner`` of the task; its ``plan(part,
+    start, slot, destination)`` gives a trajectory with ``duration``, ``release_time`` and
+    ``positions`` (the last row: the joints where the fetch ends, after the retreat). The arm's
+    joints at a place other than home are those a fetch of the task's first part type from its
+    first slot, planned from home, ends with there: one joint state per place, so that the
+    cache stays small (places x slots x destinations plans in all).
+    """
+
+    def __init__(self, planner, parts):
+        missing = [p for p in parts if p not in planner.parts]
+        if missing:
+            raise FetchTimeError(f'the workcell has no storage for parts {missing} of task '
+                                 f'{planner.task}')
+        self.planner = planner
+        self.tray = tuple(slot.name for slot in planner.workcell.tray)
+        self._first = next(iter(planner.parts))
+        self._places = {HOME: planner.workcell.home}
+        self._cache = {}
+
+    def storage_slots(self, part: str) -> int:
+        """The number of storage slots of the part type in the workcell."""
+        return len(self.planner.parts[part].slots)
+
+    def fetch(self, place: str, part: str, slot: int, destination: str) -> FetchTime:
+        """The planned fetch's duration and release time (s); planned once per key."""
+        key = (place, part, slot, destination)
+        if key not in self._cache:
+            trajectory = self.planner.plan(part, start=self._joints(place), slot=slot,
+                                           destination=destination)
+            self._cache[key] = FetchTime(float(trajectory.duration),
+                                         float(trajectory.release_time))
+        return self._cache[key]
+
+    def _joints(self, place: str):
+        """The arm's joints at ``place`` (home, the handover or a tray slot)."""
+        if place not in self._places:
+            if place != HANDOVER and place not in self.tray:
+                raise FetchTimeError(f'unknown place {place!r} (home, {HANDOVER} or a tray '
+                                     'slot)')
+            trajectory = self.planner.plan(self._first, start=None, slot=0, destination=place)
+            self._places[place] = trajectory.positions[-1]
+        return self._places[place]
