@@ -57,6 +57,12 @@ from tqdm import tqdm
 
 from assembly_assist.anticipation import scheduler
 from assembly_assist.anticipation.fetch_times import HOME
+from assembly_assist.anticipation.methods import (
+    DEFAULT_HORIZON,
+    NO_ROBOT,
+    ORACLE,
+    SIMULATION_METHODS,
+)
 from assembly_assist.anticipation.scheduler import HANDOVER, StagingState
 from assembly_assist.interfaces import METHODS
 from assembly_assist.method.demonstration import DemoError
@@ -65,12 +71,7 @@ from assembly_assist.method.model import person_of, train
 from assembly_assist.method.predictors import make_predictor
 from assembly_assist.method.steps import StepSequence, split_steps
 
-NO_ROBOT = 'none'
-REACTIVE = 'reactive'
-ORACLE = 'oracle'
-SIMULATION_METHODS = (NO_ROBOT, REACTIVE, *METHODS, ORACLE)
 MEASURES = ('task_time', 'idle_time', 'ready_share', 'wasted')
-DEFAULT_HORIZON = 3
 
 
 class SimulationError(ValueError):

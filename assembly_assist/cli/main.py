@@ -64,6 +64,33 @@ def build_parser():
     p.add_argument('--plot', help='accuracy-per-time-step plot (PNG)')
     p.add_argument('--no-progress', action='store_true', help='hide the progress bar')
 
+    # simulate (issue 9): leave-one-user-out simulation of assisted sessions
+    from assembly_assist.anticipation.methods import DEFAULT_HORIZON, SIMULATION_METHODS
+    p = sub.add_parser('simulate', help='simulate assisted sessions: the time a person saves')
+    demos_arguments(p)
+    arm = p.add_mutually_exclusive_group()
+    arm.add_argument('--workcell', help='workcell YAML whose planner times the fetches '
+                                        '(default: the bundled one)')
+    arm.add_argument('--fetch-seconds', type=float,
+                     help='every fetch takes this long instead (a task without a workcell)')
+    p.add_argument('--urdf', help='arm URDF (default: bundled j2n6s300)')
+    p.add_argument('--tray-slots', type=int, default=3,
+                   help='with --fetch-seconds: staging tray slots (default 3)')
+    p.add_argument('--methods', type=_csv_list, default=list(SIMULATION_METHODS),
+                   help=f'comma list of methods (default {",".join(SIMULATION_METHODS)})')
+    p.add_argument('--horizon', type=int, default=DEFAULT_HORIZON,
+                   help=f'predicted steps the scheduler sees (default {DEFAULT_HORIZON})')
+    p.add_argument('--min-probability', type=float, default=0.0,
+                   help='least probability of a predicted step worth staging (default 0)')
+    for key in ('connect', 'fetch', 'take'):
+        p.add_argument(f'--{key}-time', type=float,
+                       help=f'seconds the person takes to {key} (overrides the task timing)')
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--out', required=True, help='report JSON to write')
+    p.add_argument('--plot', help='timeline and task-time plot (PNG)')
+    p.add_argument('--plot-user', help='user whose timeline is drawn (default: the first)')
+    p.add_argument('--no-progress', action='store_true', help='hide the progress bar')
+
     p = sub.add_parser('predict', help='next secondary step after a history of tokens')
     p.add_argument('--model', required=True)
     p.add_argument('--method', default='two-stage', choices=METHODS)
@@ -122,6 +149,7 @@ COMMANDS = {
     'plan': 'assembly_assist.cli.plan:run',
     'demo': 'assembly_assist.cli.demo:run',
     'bag': 'assembly_assist.cli.bag:run',
+    'simulate': 'assembly_assist.cli.simulate:run',
 }
 BENCHES = {
     'engine': 'assembly_assist.bench.engine:run',
