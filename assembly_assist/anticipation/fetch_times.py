@@ -72,6 +72,11 @@ class PlannerFetchTimes:
         self._places = {HOME: planner.workcell.home}
         self._cache = {}
 
+    @property
+    def planned(self) -> int:
+        """How many distinct fetches have been planned (the cache's size)."""
+        return len(self._cache)
+
     def storage_slots(self, part: str) -> int:
         """The number of storage slots of the part type in the workcell."""
         return len(self.planner.parts[part].slots)

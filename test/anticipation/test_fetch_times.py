@@ -52,7 +52,7 @@ def test_planner_times_start_where_the_last_fetch_put_its_part_and_are_cached():
     for _ in range(3):
         times.fetch('tray_2', 'b', 0, HANDOVER)
         times.fetch(HOME, 'a', 1, 'tray_2')
-    assert len(planner.calls) == 3
+    assert len(planner.calls) == 3 and times.planned == 2
 
 
 def test_planner_times_reject_parts_and_places_the_workcell_lacks():
