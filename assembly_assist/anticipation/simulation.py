@@ -11,7 +11,8 @@ The person
   tokens. For each part, at the time ``now`` they need it:
 
   1. if a part of that type is at the handover or on the tray, they take it (``take`` seconds;
-     handover first): it was *ready*;
+     handover first): it was *ready*; unless taking is slower than fetching (``take`` above
+     ``fetch``), when they fetch it themselves (rule 4);
   2. else, if the fetch in motion carries that type and its release plus ``take`` is sooner than
      ``now`` plus ``fetch``, they wait for it (*idle* until the release), then take it;
   3. else, with a robot (every method but ``none``), if the free arm, or the busy arm once its
@@ -216,7 +217,7 @@ class Session:
         """
         self._run_arm(now)
         for place in (HANDOVER, 'tray'):
-            if self._holds(place, part):
+            if self._holds(place, part) and self.timing.take <= self.timing.fetch:
                 self.state = scheduler.take(self.state, part, place)
                 return ('ready',)
         own = now + self.timing.fetch

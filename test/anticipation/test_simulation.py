@@ -74,6 +74,15 @@ def test_the_oracle_with_instant_fetches_has_every_part_ready_and_no_idle_time()
         assert result.task_time == pytest.approx(4 * TIMING.connect + parts * TIMING.take)
 
 
+def test_a_part_on_the_tray_is_left_there_when_taking_is_slower_than_fetching():
+    slow = TimingModel(connect=2.1, fetch=1.0, take=1.5)
+    performance = performance_of('fa p1 fb p2'.split(), TASK, {})
+    result = Session(TASK, performance, OraclePredictor(performance), ConstantFetchTimes(0.0),
+                     slow, 2, random.Random(0)).run()
+    assert result.task_time == pytest.approx(2 * (2.1 + 1.0))
+    assert (result.ready_share, result.wasted) == (0.0, 2)
+
+
 def test_a_fetch_slower_than_the_persons_own_is_wasted():
     # the staged part lands after the person fetched it themselves (1.5 + take > fetch) and no
     # later step needs it
