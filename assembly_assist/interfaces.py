@@ -9,6 +9,7 @@ from __future__ import annotations
 
 NOOP = 'NOOP'
 STEP_SEPARATOR = ','
+STEPS_SEPARATOR = ';'  # between the steps of /assembly/predicted_steps
 
 # The prediction methods of `assembly_assist evaluate` and `predict` (method/predictors.py).
 METHODS = ('two-stage', 'event', 'one-stage', 'most-frequent', 'markov')
@@ -93,3 +94,14 @@ def parse_step(text: str) -> tuple[str, ...] | None:
     if not all(parts):
         raise StepTextError(f'step {text!r} has an empty part type')
     return parts
+
+
+def parse_steps(text: str) -> list:
+    """The steps of a predicted-steps text (``;``-separated): each as ``parse_step`` gives it.
+
+    ``''`` is no step at all (the task is complete); ``'shelf;;NOOP'`` is three steps, the second
+    an abstention (None).
+    """
+    if not text.strip():
+        return []
+    return [parse_step(step) for step in text.split(STEPS_SEPARATOR)]

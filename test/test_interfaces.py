@@ -11,6 +11,7 @@ from assembly_assist.interfaces import (
     StepTextError,
     format_step,
     parse_step,
+    parse_steps,
     qos_of_topic,
 )
 
@@ -40,3 +41,11 @@ def test_every_default_topic_has_its_qos():
     assert qos_of_topic(TOPICS['primary_action_topic']) is ACTION_QOS
     assert qos_of_topic('/some/other_topic') is ACTION_QOS
     assert qos_of_topic(FETCH_TOPICS['joint_states_topic'])['reliability'] == 'best_effort'
+
+
+def test_predicted_steps_text_round_trip():
+    assert parse_steps('') == [] and parse_steps('  ') == []
+    assert parse_steps('shelf;;NOOP;long_column,short_column') == [
+        ('shelf',), None, (), ('long_column', 'short_column')]
+    with pytest.raises(StepTextError):
+        parse_steps('shelf;a,,b')

@@ -236,3 +236,37 @@ def fetched_by_person(state: StagingState, part: str) -> StagingState:
 def primary_action_done(state: StagingState) -> StagingState:
     """The person completed a primary action: the parts got so far belong to a past step."""
     return replace(state, got=())
+
+
+def request_within(state: StagingState, part: str, max_requests: int) -> StagingState:
+    """``request``, bounded: a request beyond ``max_requests`` waiting is a SchedulerError.
+
+    The queue of requests is the only unbounded input of the scheduler (the tray bounds the
+    staged parts); the node refuses what does not fit with a ``failed`` status.
+    """
+    if len(state.requests) >= max_requests:
+        raise SchedulerError(f'the request queue is full ({max_requests} waiting)')
+    return request(state, part)
+
+
+def cancel(state: StagingState, part: str | None = None) -> tuple[StagingState, tuple]:
+    """Drop the waiting requests of type ``part`` (None: all); the new state and what it dropped.
+
+    A fetch in motion is not cancelled (rule 2: the arm is holding the part).
+    """
+    dropped = tuple(p for p in state.requests if part is None or p == part)
+    kept = tuple(p for p in state.requests if not (part is None or p == part))
+    return replace(state, requests=kept), dropped
+
+
+def person_got(state: StagingState, part: str) -> tuple[StagingState, str]:
+    """A secondary action of the person (rule 6): where they took the part from, and the state.
+
+    A part of that type at the handover is taken from there, else from the tray, else the person
+    fetched it themselves; the place is ``HANDOVER``, ``'tray'`` or ``'storage'``.
+    """
+    if part in state.handover:
+        return take(state, part, HANDOVER), HANDOVER
+    if any(p == part for _, p in state.tray):
+        return take(state, part, 'tray'), 'tray'
+    return fetched_by_person(state, part), 'storage'

@@ -36,6 +36,11 @@ def bundled_path(relative):
     return next((path for path in candidates if path.exists()), candidates[0])
 
 
+def task_path(name):
+    """Path of the bundled task file of the task called ``name`` (config/tasks/<name>.yaml)."""
+    return bundled_path(f'config/tasks/{name}.yaml')
+
+
 def read_yaml(path, error, kind):
     """The data of a YAML file; ``error`` (an exception type) says what is wrong and where.
 

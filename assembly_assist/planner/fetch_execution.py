@@ -1,8 +1,9 @@
-"""The fetch queue and its timing: which part the arm fetches next, and when a fetch is over.
+"""The timing of a fetch in motion: when its part is released and when it is over.
 
 Plain Python, no ROS: the node turns its clock into seconds and its joint states into vectors,
 and the status messages come from what these return. Time is whatever clock the caller uses, in
-seconds; only differences matter.
+seconds; only differences matter. Which fetch comes next is the scheduler's
+(``assembly_assist.anticipation.scheduler``).
 """
 
 from __future__ import annotations
@@ -11,21 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-PREDICTED, REQUESTED = 'prediction', 'request'
-DONE, FAILED = 'done', 'failed'
+RELEASED, DONE, FAILED = 'released', 'done', 'failed'
+#: Characters of a user's text echoed into a status or a log line; the rest is elided.
+ECHO_CHARS = 64
 
 
-def queue_fetches(queue: list, parts: list, source: str, supersede: bool) -> tuple:
-    """The fetch queue after parts arrive from source (PREDICTED or REQUESTED); what it dropped.
-
-    Entries are (part, source). With supersede, a predicted step replaces the predicted fetches
-    still waiting: each prediction is of the person's next step only, so the older ones are stale
-    by the time the arm is free. Requested fetches are never dropped.
-    """
-    replaces = supersede and source == PREDICTED
-    dropped = [part for part, origin in queue if replaces and origin == PREDICTED]
-    kept = [(part, origin) for part, origin in queue if not (replaces and origin == PREDICTED)]
-    return kept + [(part, source) for part in parts], dropped
+def echo(text: str) -> str:
+    """Text as echoed into statuses and logs: at most ECHO_CHARS characters (repr-quoted)."""
+    if len(text) <= ECHO_CHARS:
+        return repr(text)
+    return f'{text[:ECHO_CHARS]!r}... ({len(text)} characters)'
 
 
 def near(joints, target, tolerance: float) -> bool:
@@ -49,28 +45,37 @@ def start_joints(last_end, joints, tolerance: float):
 
 @dataclass(frozen=True, eq=False)  # holds arrays: compare fields, not instances
 class Outcome:
-    """How an executing fetch ended: DONE or FAILED, why it failed, where the arm is to be."""
+    """What happened to an executing fetch: RELEASED, DONE or FAILED, why it failed, the end.
+
+    ``end`` is the final point when done (where the next fetch starts), None otherwise.
+    """
 
     state: str
     reason: str = ''
     end: np.ndarray | None = None  # the final point when done; None (unknown) when failed
 
 
-@dataclass(frozen=True, eq=False)  # holds arrays: compare fields, not instances
+@dataclass(eq=False)  # holds arrays, changes when released: compare fields, not instances
 class ActiveFetch:
-    """A fetch being executed, started at time started (s).
+    """A fetch being executed, started at time started (s); ``released`` once its part is down.
 
-    It is done once its duration has elapsed and the arm is at its final point (every joint
-    within tolerance, rad); it fails timeout s after the duration if the arm is not there.
+    Its part is released at ``release`` s after the start (the fingers open at the handover or
+    the tray slot: FetchTrajectory.release_time); it is done once its duration has elapsed and
+    the arm is at its final point (every joint within tolerance, rad); it fails timeout s after
+    the duration if the arm is not there. A trajectory without a release (the way home) is done
+    like a fetch and never released.
     """
 
     part: str
     slot: str
+    destination: str
     duration: float
+    release: float | None
     final: np.ndarray
     started: float
     tolerance: float
     timeout: float
+    released: bool = False
 
     @classmethod
     def of(cls, trajectory, started: float, tolerance: float, timeout: float) -> ActiveFetch:
@@ -78,7 +83,24 @@ class ActiveFetch:
         return cls(
             trajectory.part,
             trajectory.slot,
+            trajectory.destination,
             float(trajectory.duration),
+            float(trajectory.release_time),
+            np.array(trajectory.positions[-1], dtype=np.float64),
+            float(started),
+            float(tolerance),
+            float(timeout),
+        )
+
+    @classmethod
+    def homing(cls, trajectory, started: float, tolerance: float, timeout: float) -> ActiveFetch:
+        """The way home (a plain Trajectory) as a motion of part '' that releases nothing."""
+        return cls(
+            '',
+            '',
+            'home',
+            float(trajectory.duration),
+            None,
             np.array(trajectory.positions[-1], dtype=np.float64),
             float(started),
             float(tolerance),
@@ -86,11 +108,15 @@ class ActiveFetch:
         )
 
     def check(self, now: float, joints) -> Outcome | None:
-        """The outcome at time now (s) given the latest joints; None while still executing.
+        """What happened by time now (s) given the latest joints; None while nothing new.
 
-        Without joint states (joints None: no arm feedback) the arm counts as arrived.
+        RELEASED once, when the release time has passed; then DONE or FAILED. Without joint
+        states (joints None: no arm feedback) the arm counts as arrived.
         """
         elapsed = now - self.started
+        if self.release is not None and not self.released and elapsed >= self.release:
+            self.released = True
+            return Outcome(RELEASED)
         if elapsed < self.duration:
             return None
         if joints is None or near(joints, self.final, self.tolerance):

@@ -1,62 +1,78 @@
-"""The fetch queue core: queue rules and the timing of a fetch, on an injected clock (seconds)."""
+"""The timing of a fetch in motion (release, done, failed), on an injected clock (seconds)."""
 
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from assembly_assist.planner.fetch_queue import (
+from assembly_assist.planner.fetch_execution import (
     DONE,
+    ECHO_CHARS,
     FAILED,
-    PREDICTED,
-    REQUESTED,
+    RELEASED,
     ActiveFetch,
-    queue_fetches,
+    echo,
     start_joints,
 )
 
 FINAL = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
 TOLERANCE, TIMEOUT = 0.01, 5.0
-STARTED, DURATION = 100.0, 12.5  # binary-exact, so "exactly at the duration" is exact
+STARTED, DURATION, RELEASE = 100.0, 12.5, 8.25  # binary-exact: "exactly at" is exact
 
 
-def fetch(timeout=TIMEOUT):
+def fetch(timeout=TIMEOUT, released=True):
+    """A fetch in motion; released: its release time has been checked already."""
     trajectory = SimpleNamespace(
         part='shelf',
         slot='shelf_rack_1',
+        destination='tray_1',
         duration=DURATION,
+        release_time=RELEASE,
         positions=np.vstack([np.zeros(6), FINAL]),
     )
-    return ActiveFetch.of(trajectory, STARTED, TOLERANCE, timeout)
+    active = ActiveFetch.of(trajectory, STARTED, TOLERANCE, timeout)
+    if released:
+        assert active.check(STARTED + RELEASE, None).state == RELEASED
+    return active
 
 
 def away(by):
     return FINAL + np.array([0.0, 0.0, by, 0.0, 0.0, 0.0])
 
 
-def test_a_new_prediction_replaces_waiting_predicted_fetches_but_not_requests():
-    queue, dropped = queue_fetches([], ['long_column', 'short_column'], PREDICTED, True)
-    queue, dropped = queue_fetches(queue, ['shelf'], REQUESTED, True)
-    assert dropped == [] and [p for p, _ in queue] == ['long_column', 'short_column', 'shelf']
-    queue, dropped = queue_fetches(queue, ['long_column'], PREDICTED, True)
-    assert dropped == ['long_column', 'short_column']
-    assert queue == [('shelf', REQUESTED), ('long_column', PREDICTED)]
-    queue, dropped = queue_fetches(queue, [], PREDICTED, True)  # NOOP: nothing next
-    assert queue == [('shelf', REQUESTED)] and dropped == ['long_column']
-    kept, dropped = queue_fetches([('shelf', PREDICTED)], ['shelf'], PREDICTED, False)
-    assert kept == [('shelf', PREDICTED), ('shelf', PREDICTED)] and dropped == []
+def test_the_part_is_released_once_at_the_release_time_then_the_fetch_is_done():
+    active = fetch(released=False)
+    assert active.check(STARTED + RELEASE - 0.001, away(0.5)) is None
+    assert not active.released
+    assert active.check(STARTED + RELEASE, away(0.5)).state == RELEASED and active.released
+    assert active.check(STARTED + RELEASE + 0.5, away(0.5)) is None  # only once
+    assert active.check(STARTED + DURATION, FINAL).state == DONE
 
 
-def test_requests_queue_behind_everything_and_never_drop_anything():
-    queue = [('shelf', PREDICTED), ('connector', REQUESTED)]
-    kept, dropped = queue_fetches(queue, ['long_board'], REQUESTED, True)
-    assert kept == queue + [('long_board', REQUESTED)] and dropped == []
+def test_a_late_check_reports_the_release_before_the_end():
+    active = fetch(released=False)
+    assert active.check(STARTED + DURATION + 1.0, FINAL).state == RELEASED
+    assert active.check(STARTED + DURATION + 1.0, FINAL).state == DONE
+
+
+def test_the_way_home_releases_nothing():
+    home = SimpleNamespace(duration=DURATION, positions=np.vstack([np.zeros(6), FINAL]))
+    active = ActiveFetch.homing(home, STARTED, TOLERANCE, TIMEOUT)
+    assert (active.part, active.destination, active.release) == ('', 'home', None)
+    assert active.check(STARTED + RELEASE, None) is None
+    assert active.check(STARTED + DURATION, None).state == DONE
+
+
+def test_user_text_is_echoed_short():
+    assert echo('shelf') == "'shelf'"
+    long = 'x' * 1_000_000
+    assert len(echo(long)) < ECHO_CHARS + 40 and echo(long).endswith('(1000000 characters)')
 
 
 def test_active_fetch_takes_part_slot_duration_and_final_point_of_the_trajectory():
     active = fetch()
-    assert (active.part, active.slot, active.duration, active.started) == (
-        'shelf', 'shelf_rack_1', DURATION, STARTED)
+    assert (active.part, active.slot, active.destination, active.duration, active.started) == (
+        'shelf', 'shelf_rack_1', 'tray_1', DURATION, STARTED)
     assert np.array_equal(active.final, FINAL)
 
 
