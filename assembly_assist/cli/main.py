@@ -17,6 +17,16 @@ def _csv_list(text):
     return [item.strip() for item in text.split(',') if item.strip()]
 
 
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'must be a positive integer, not {text!r}')
+    return value
+
+
 def build_parser():
     """Return the argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -63,11 +73,15 @@ def build_parser():
     p.add_argument('--out', required=True, help='report JSON to write')
     p.add_argument('--plot', help='accuracy-per-time-step plot (PNG)')
     p.add_argument('--no-progress', action='store_true', help='hide the progress bar')
+    p.add_argument('--horizon', type=_positive_int, default=1,
+                   help='K > 1: also the accuracy of the prediction k = 1..K steps ahead')
 
     p = sub.add_parser('predict', help='next secondary step after a history of tokens')
     p.add_argument('--model', required=True)
     p.add_argument('--method', default='two-stage', choices=METHODS)
     p.add_argument('--seed', type=int, default=0)
+    p.add_argument('--horizon', type=_positive_int, default=None,
+                   help='also print the next K steps (the /assembly/predicted_steps text)')
     p.add_argument('tokens', nargs='*', help='primary and secondary tokens in the order performed')
 
     p = sub.add_parser('plot', help='dendrograms and event sequences of a trained model')

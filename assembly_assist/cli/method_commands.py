@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import random
 import sys
 
 from assembly_assist.io.demonstrations import load_demonstrations, write_csv
@@ -9,8 +10,8 @@ from assembly_assist.io.model_file import ModelError, load_model, save_model
 from assembly_assist.io.task_file import load_task
 from assembly_assist.method.demonstration import DemoError
 from assembly_assist.method.model import train as train_model
-from assembly_assist.method.predictors import METHODS
-from assembly_assist.method.session import OnlineSession, SessionError
+from assembly_assist.method.predictors import METHODS, format_steps
+from assembly_assist.method.session import PRIMARY, OnlineSession, SessionError
 from assembly_assist.method.task import TaskError
 
 # The project's own errors, raised where a user's input enters, and OSError, which here can only
@@ -69,8 +70,12 @@ def evaluate(args):
         return _fail(f'unknown methods {unknown} (use {",".join(METHODS)})')
     try:
         task, demos = _load(args)
+        if args.horizon > len(task.primary_actions):
+            return _fail(f'--horizon {args.horizon} is longer than task {task.name} '
+                         f'({len(task.primary_actions)} primary actions)')
         report = cross_validate(task, demos, args.methods, args.trials, args.seed,
-                                _options(args), progress=not args.no_progress)
+                                _options(args), progress=not args.no_progress,
+                                horizon=args.horizon)
         with open(args.out, 'w') as stream:
             json.dump(report, stream, indent=1)
         if args.plot:
@@ -81,6 +86,12 @@ def evaluate(args):
         return _fail(error)
     for method, result in report['methods'].items():
         print(f"{method:>14}: {result['mean']:.3f} +/- {result['se']:.3f}")
+    if args.horizon > 1:
+        ks = range(1, args.horizon + 1)
+        print(f"{'k steps ahead':>14}: " + '  '.join(f'{k:>5}' for k in ks))
+        for method, result in report['methods'].items():
+            print(f'{method:>14}: ' + '  '.join(f"{result['horizon'][str(k)]['mean']:.3f}"
+                                                for k in ks))
     for pair, test in report['tests'].items():
         if test['p'] is not None:
             print(f'{pair:>30}: t = {test["t"]:.2f}, p = {test["p"]:.3g}')
@@ -89,17 +100,32 @@ def evaluate(args):
 
 
 def predict(args):
-    """assembly_assist predict: the next step after a history; first line in topic format."""
+    """assembly_assist predict: the next step after a history; first line in topic format.
+
+    With ``--horizon K``, the second line is the next K steps as ``/assembly/predicted_steps``
+    carries them (``format_steps``) and the third their probabilities, in the same order; the
+    rollout starts from the generator state of the session's last prediction, so its first
+    step is the first line.
+    """
     try:
         model = load_model(args.model)
         session = OnlineSession(model, args.method, args.seed, assume_prediction_accepted=False,
                                 restart=False)
+        before = random.Random(args.seed).getstate()     # the generator before the prediction
         for token in args.tokens:
-            session.add(token)
+            state = session.rng.getstate()
+            if session.add(token).kind == PRIMARY:
+                before = state
     except ERRORS as error:
         return _fail(error)
     prediction = session.prediction
     print(prediction.text())
+    if args.horizon is not None:
+        rng = random.Random()
+        rng.setstate(before)
+        steps = session.predictor.predict_steps(session.history.sequence, args.horizon, rng)
+        print(format_steps(steps))
+        print('probabilities: ' + ';'.join(f'{p.confidence:.3f}' for p in steps))
     print(f'time_step: {prediction.time_step}  confidence: {prediction.confidence:.3f}  '
           f'explained: {prediction.explained}')
     print(f'high_cluster: {prediction.high_cluster}  posterior: '

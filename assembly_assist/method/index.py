@@ -94,6 +94,9 @@ OneStagePrefixKey = tuple[int, tuple[str, ...]]
 OneStagePrefixTable = dict[OneStagePrefixKey, dict[Cluster, Counter[Step]]]
 """The one-stage table: primary actions so far -> primary-action cluster -> next step sets."""
 
+OneStageFutures = dict[OneStagePrefixKey, dict[Cluster, Counter[tuple[Step, ...]]]]
+"""Primary actions so far -> primary-action cluster -> the whole step sequences of its members."""
+
 
 def _count(table, key, value, weight=1):
     """Add ``weight`` to ``table[key][value]`` (a Counter made on first use)."""
@@ -265,11 +268,17 @@ class OneStageIndex:
         dominant cluster who performed them (all people if no cluster is dominant).
     by_time : dict
         The same entries grouped as t -> primary actions so far -> entry.
+    futures : OneStageFutures
+        With the same keys, the whole step sequences of those members (for ``predict_steps``).
+    futures_by_time : dict
+        The futures grouped as t -> primary actions so far -> entry.
     """
 
     clustering: Clustering
     prefix: OneStagePrefixTable
     by_time: dict[int, dict[tuple[str, ...], dict[Cluster, Counter[Step]]]]
+    futures: OneStageFutures
+    futures_by_time: dict[int, dict[tuple[str, ...], dict[Cluster, Counter[tuple[Step, ...]]]]]
 
 
 def build_one_stage_index(model: Model) -> OneStageIndex:
@@ -285,11 +294,13 @@ def build_one_stage_index(model: Model) -> OneStageIndex:
     )
     dominant = set(clustering.dominant())
     prefix: OneStagePrefixTable = {}
+    futures: OneStageFutures = {}
     for person, cluster in zip(model.people, clustering.person_cluster):
         cluster = int(cluster) if dominant else NO_CLUSTER
         if dominant and cluster not in dominant:
             continue
         for t, step in enumerate(person.steps):
-            entry = prefix.setdefault((t, person.primaries[:t]), {})
-            entry.setdefault(cluster, Counter())[step] += 1
-    return OneStageIndex(clustering, prefix, _by_first(prefix))
+            key = (t, person.primaries[:t])
+            prefix.setdefault(key, {}).setdefault(cluster, Counter())[step] += 1
+            futures.setdefault(key, {}).setdefault(cluster, Counter())[person.steps] += 1
+    return OneStageIndex(clustering, prefix, _by_first(prefix), futures, _by_first(futures))

@@ -45,8 +45,9 @@ from __future__ import annotations
 import random
 from abc import ABC, abstractmethod
 from collections import Counter
-from collections.abc import Hashable, Mapping
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import ClassVar, NamedTuple
 
 from assembly_assist.interfaces import METHODS, format_step
@@ -72,6 +73,8 @@ from assembly_assist.method.steps import Event, StepSequence, event_basis, event
 from assembly_assist.method.task import Task
 
 NEAREST_CACHE_SIZE = 100_000
+STEPS_SEPARATOR = ';'
+"""Between the steps of ``/assembly/predicted_steps`` (INTERFACES.md)."""
 _EMPTY: dict = {}
 _NO_STEPS: Counter = Counter()
 
@@ -99,6 +102,15 @@ class Prediction:
         if self.step is None or self.confidence < threshold:
             return ''
         return format_step(self.step)
+
+
+def format_steps(predictions: list[Prediction], threshold: float = 0.0) -> str:
+    """The text of ``/assembly/predicted_steps``: each prediction's ``text`` joined by ``;``.
+
+    ``predict_steps`` gives the predictions; a step below ``threshold`` (or None) is ``''``, as
+    on the single-step topic (INTERFACES.md).
+    """
+    return STEPS_SEPARATOR.join(p.text(threshold) for p in predictions)
 
 
 def _mode(counter, rng):
@@ -343,20 +355,35 @@ def next_step_set(votes: LowLevelVotes, low_cluster: Cluster,
 
 
 def events_only_step(high: HighLevelTables, high_cluster: Cluster, coming: ComingEvent,
-                     position: int, rng: random.Random) -> tuple[Step, float] | None:
+                     position: int, rng: random.Random) -> tuple[Step, float, int] | None:
     """The events-only prediction: the step set of the coming event at ``position``.
 
     The most frequent step set at that position of the coming event among z_h*'s members who
     performed the most likely sequence; past the event's last step set, the first step set of
-    the next event; None when there is neither. Returns (step set, share).
+    the next event; None when there is neither. Returns (step set, share, index in the sequence
+    of the event it belongs to).
     """
-    counter = high.event_steps.get((high_cluster, coming.sequence, coming.key, position))
-    if counter is None and coming.index + 1 < len(coming.sequence):
-        keys = event_keys(coming.sequence)
-        counter = high.event_steps.get((high_cluster, coming.sequence, keys[coming.index + 1], 0))
-    if counter is None:
+    found = _events_only_counts(high, high_cluster, coming.sequence, coming.index, position)
+    if found is None:
         return None
-    return _mode(counter, rng)
+    counter, event, _ = found
+    return (*_mode(counter, rng), event)
+
+
+def _events_only_counts(high: HighLevelTables, high_cluster: Cluster, sequence: EventSequence,
+                        index: int, position: int) -> tuple[Counter, int, int] | None:
+    """The step counts ``events_only_step`` votes on, and the (event index, position) they are at.
+
+    Those of event ``index`` of ``sequence`` at ``position``; past its last step set, those of the
+    next event at position 0; None when there are neither.
+    """
+    keys = event_keys(sequence)
+    for event, at in ((index, position), (index + 1, 0)):
+        if event < len(sequence):
+            counter = high.event_steps.get((high_cluster, sequence, keys[event], at))
+            if counter is not None:
+                return counter, event, at
+    return None
 
 
 def most_frequent_at(index: InferenceIndex, t: int, rng: random.Random) -> tuple[Step, float]:
@@ -366,6 +393,158 @@ def most_frequent_at(index: InferenceIndex, t: int, rng: random.Random) -> tuple
     """
     step, share = _mode(index.time_counts.get(t, _NO_STEPS), rng)
     return (() if step is None else step), share
+
+
+# The rollout of predict_steps: the step sets after s_{t+1}, one at a time.
+
+
+class Rolled(NamedTuple):
+    """One rolled-forward step set: the step, its share among the voters, where it was found."""
+
+    step: Step
+    share: float
+    event: EventKey | None = None
+    low_cluster: Cluster | None = None
+
+
+class Rollout(ABC):
+    """A rollout's state after the step sets predicted so far (``Predictor.predict_steps``)."""
+
+    @abstractmethod
+    def next(self, t: int, rng: random.Random) -> Rolled:
+        """The step set with 0-based index ``t`` (s_{t+1}) after the ones rolled so far."""
+
+
+class FrequentRollout(Rollout):
+    """The most frequent step set at each time step (``most_frequent_at``), the last fallback."""
+
+    def __init__(self, index: InferenceIndex):
+        self.index = index
+
+    def next(self, t: int, rng: random.Random) -> Rolled:
+        """The most frequent step set at ``t`` and its share."""
+        return Rolled(*most_frequent_at(self.index, t, rng))
+
+
+class MarkovRollout(FrequentRollout):
+    """The Markov chain run on: the step set that most often followed the last one."""
+
+    def __init__(self, index: InferenceIndex, last: Step):
+        super().__init__(index)
+        self.last = last
+
+    def next(self, t: int, rng: random.Random) -> Rolled:
+        """The most frequent successor of the last step set, else the most frequent at ``t``."""
+        following = self.index.transitions.get(self.last)
+        rolled = super().next(t, rng) if following is None else Rolled(*_mode(following, rng))
+        self.last = rolled.step
+        return rolled
+
+
+class MembersRollout(FrequentRollout):
+    """The futures of the matching members: what those who also did the rolled steps did next.
+
+    ``futures`` gives (when first needed) the whole step sequences of the matching members with
+    their weights, and ``last`` is the step set rolled last. Each step keeps the members who
+    performed ``last`` then and votes on what they did next; when none is left, the most
+    frequent step set at each time step.
+    """
+
+    def __init__(self, index: InferenceIndex, futures: Callable[[], Counter], last: Step):
+        super().__init__(index)
+        self.futures = futures
+        self.last = last
+
+    def next(self, t: int, rng: random.Random) -> Rolled:
+        """The most frequent s_{t+1} of the members who did the rolled steps, and its share."""
+        if callable(self.futures):
+            self.futures = self.futures()
+        next_steps = Counter()
+        kept = Counter()
+        for steps, weight in self.futures.items():
+            if steps[t - 1] == self.last:
+                kept[steps] = weight
+                next_steps[steps[t]] += weight
+        self.futures = kept
+        rolled = Rolled(*_mode(next_steps, rng)) if kept else super().next(t, rng)
+        self.last = rolled.step
+        return rolled
+
+
+class EventRollout(FrequentRollout):
+    """The two-stage (and events-only) rollout along z_h*'s most likely event sequence.
+
+    The state is the event being rolled (``event``, its index in ``sequence``), the step sets
+    performed and rolled within it (``so_far``) and its low-level cluster z_l* (``low``; None:
+    events only). Each step:
+
+    - low-level: z_l*'s members who performed ``so_far`` within the event vote on the next
+      step set (step 5 of the Online Execution Phase); when most of them had finished the event
+      (``END``), the next event of ``sequence`` begins;
+    - events only, when the event has no dominant low-level cluster, or no member of z_l*
+      performed ``so_far`` (the matching members ran out), or for the events-only method: z_h*'s
+      members who performed ``sequence`` vote on the step set at that position of the event
+      (``events_only_step``) while at least half of them were still in it; then the next
+      event begins;
+    - a begun event's z_l* (two-stage only) is the low-level cluster with the most members who
+      performed the event's step sets rolled so far (step 4 without nearest members), and
+      p(z_l*) enters the share of the next step set;
+    - past the last event of ``sequence``, the most frequent step set at each time step.
+    """
+
+    def __init__(self, index: InferenceIndex, high_cluster: Cluster, sequence: EventSequence,
+                 event: int, so_far: tuple[Step, ...], low: Cluster | None, two_stage: bool):
+        super().__init__(index)
+        self.high_cluster = high_cluster
+        self.sequence = sequence
+        self.event = event
+        self.so_far = so_far
+        self.low = low
+        self.two_stage = two_stage
+        self.choose_low = False
+        """Whether z_l* of the event is still to be chosen (an event begun by the rollout)."""
+
+    @cached_property
+    def keys(self) -> tuple[EventKey, ...]:
+        """The keys of the events of ``sequence``."""
+        return event_keys(self.sequence)
+
+    def begin(self, event: int) -> None:
+        """Begin event ``event`` of ``sequence``: nothing in it yet, z_l* to be chosen."""
+        self.event, self.so_far, self.low = event, (), None
+        self.choose_low = self.two_stage
+
+    def next(self, t: int, rng: random.Random) -> Rolled:
+        """The next step set of the rollout and its share (see the class docstring)."""
+        while self.event < len(self.sequence):
+            key = self.keys[self.event]
+            low_share = 1.0
+            if self.choose_low:
+                self.choose_low = False
+                entry = self.index.low.prefix.get((key, len(self.so_far), self.so_far))
+                if entry and self.index.low.has_dominant.get(key):
+                    counts = {c: counter.total() for c, counter in entry.items()}
+                    self.low, low_share = _mode(counts, rng)
+            if self.low is not None:
+                entry = self.index.low.prefix.get((key, len(self.so_far), self.so_far), _EMPTY)
+                counter = entry.get(self.low)
+                if counter is None:
+                    self.low = None                     # the members ran out: events only
+                    continue
+                step, share = _mode(counter, rng)
+                if step != END:
+                    self.so_far += (step,)
+                    return Rolled(step, low_share * share, key, self.low)
+            else:
+                high = self.index.high.event_steps
+                counter = high.get((self.high_cluster, self.sequence, key, len(self.so_far)))
+                begun = high[(self.high_cluster, self.sequence, key, 0)]
+                if counter is not None and 2 * counter.total() >= begun.total():
+                    step, share = _mode(counter, rng)
+                    self.so_far += (step,)
+                    return Rolled(step, share, key)
+            self.begin(self.event + 1)
+        return super().next(t, rng)
 
 
 def _cluster_id(cluster: Cluster) -> int | None:
@@ -408,31 +587,102 @@ class Predictor(ABC):
         self.index = index
         self.nearest_cache = NearestCache()
 
-    @abstractmethod
     def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
-        """Predict s_{t+1} after the history of t primary actions."""
+        """Predict s_{t+1} after the history of t primary actions (``_predict`` of the method).
 
-    def _task_complete(self, t: int) -> Prediction:
+        The same history and generator state give the same prediction.
+        """
+        return self._predict(history, rng)[0]
+
+    def predict_steps(self, history: StepSequence, horizon: int,
+                      rng: random.Random) -> list[Prediction]:
+        """Predict the next ``horizon`` step sets s_{t+1}, ..., s_{t+horizon}, from one inference.
+
+        Parameters
+        ----------
+        history : StepSequence
+            The person's t primary actions and the step set before each.
+        horizon : int
+            How many step sets to predict (at least 1).
+        rng : random.Random
+            Breaks ties; the same history and generator state give the same predictions.
+
+        Returns
+        -------
+        list of Prediction
+            The k-th (k = 1, 2, ...) is the step set s_{t+k}, ``time_step`` t + k - 1, with
+            ``confidence`` the probability of the predicted s_{t+1}, ..., s_{t+k} together: the
+            first prediction's confidence times the share of each later step among those who
+            voted for it (chain rule; so it never grows with k). The first is
+            ``predict(history, rng)`` for the same generator state. Fewer than ``horizon`` when
+            the task is complete before t + horizon; once it is complete, the one prediction
+            with step None.
+
+        Raises
+        ------
+        ValueError
+            If ``horizon`` is not a positive int.
+
+        Notes
+        -----
+        The Online Execution Phase (paper Sec. III) runs once, for s_{t+1}; the later step sets
+        are rolled forward from what it found, without re-inferring the clusters: two-stage
+        and events only along the most likely event sequence of z_h* (``EventRollout``: the
+        low-level members' futures within each coming event, then the events-only votes of
+        z_h*'s members, then the most frequent step set at each time step); one-stage over
+        the futures of the matching members of its cluster (``MembersRollout``); Markov by
+        running the chain on from the predicted step set; most-frequent, and every prediction
+        made without a cluster, by the most frequent step set at each time step.
+        """
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+            raise ValueError(f'horizon must be a positive int, not {horizon!r}')
+        first, rollout = self._predict(history, rng)
+        predictions = [first]
+        if first.step is None:
+            return predictions
+        t, confidence = first.time_step, first.confidence
+        for time_step in range(t + 1, min(t + horizon, self.index.total_steps)):
+            rolled = rollout.next(time_step, rng)
+            confidence *= rolled.share
+            predictions.append(Prediction(
+                rolled.step, time_step, self.method, confidence=confidence,
+                high_cluster=first.high_cluster, low_cluster=rolled.low_cluster,
+                event=rolled.event, explained=first.explained))
+        return predictions
+
+    @abstractmethod
+    def _predict(self, history: StepSequence,
+                 rng: random.Random) -> tuple[Prediction, Rollout | None]:
+        """s_{t+1} and the rollout that continues it (None once the task is complete).
+
+        Each method documents its prediction here; ``predict`` returns it, and ``predict_steps``
+        rolls the later step sets on from where the method's inference left off.
+        """
+
+    def _task_complete(self, t: int) -> tuple[Prediction, None]:
         """The prediction once every primary action is performed: nothing (step None)."""
-        return Prediction(None, t, self.method, confidence=1.0)
+        return Prediction(None, t, self.method, confidence=1.0), None
 
-    def _unexplained(self, t: int, rng: random.Random) -> Prediction:
+    def _unexplained(self, t: int, rng: random.Random) -> tuple[Prediction, Rollout]:
         """No cluster near the history: the most frequent step set at t, confidence 0."""
         step, _ = most_frequent_at(self.index, t, rng)
-        return Prediction(step, t, self.method, explained=False)
+        return Prediction(step, t, self.method, explained=False), FrequentRollout(self.index)
 
 
 class EventPredictor(Predictor):
     """The events-only baseline (paper Sec. V): the two-stage method without its second stage."""
 
     method = 'event'
+    two_stage: ClassVar[bool] = False
+    """Whether rollouts use the low-level clusters of the coming events (``EventRollout``)."""
 
     def __init__(self, model: Model, index: InferenceIndex | None = None):
         super().__init__(model, index)
         self.events_from = model.options['events_from']
         self.low_level_context = model.options['low_level_context']
 
-    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+    def _predict(self, history: StepSequence,
+                 rng: random.Random) -> tuple[Prediction, Rollout | None]:
         """Predict s_{t+1} from the high-level cluster and the coming event alone.
 
         Parameters
@@ -444,7 +694,7 @@ class EventPredictor(Predictor):
 
         Returns
         -------
-        Prediction
+        Prediction, Rollout
             The most frequent step set at the person's position in the coming event among the
             members of z_h* who performed its most likely event sequence (``events_only_step``),
             with ``high_cluster``, ``posterior``, ``event`` and the confidence p(z_h*) x the
@@ -463,7 +713,7 @@ class EventPredictor(Predictor):
         stage = self._high_stage(history, t, rng)
         if stage is None:
             return self._unexplained(t, rng)
-        return self._events_only(t, stage, stage.explained, rng)
+        return self._events_only(history, t, stage, stage.explained, rng)
 
     def _high_stage(self, history: StepSequence, t: int,
                     rng: random.Random) -> HighStage | None:
@@ -482,23 +732,34 @@ class EventPredictor(Predictor):
         start = event_start(coming, found, t, self.low_level_context)
         return HighStage(high, posterior, coming, start, votes.explained)
 
-    def _events_only(self, t: int, stage: HighStage, explained: bool,
-                     rng: random.Random) -> Prediction:
-        """The events-only prediction, else the most frequent step set at t."""
-        high = stage.high_cluster
-        found = events_only_step(self.index.high, high, stage.coming, t - stage.start, rng)
-        step, share = most_frequent_at(self.index, t, rng) if found is None else found
+    def _events_only(self, history: StepSequence, t: int, stage: HighStage, explained: bool,
+                     rng: random.Random) -> tuple[Prediction, Rollout]:
+        """The events-only prediction, else the most frequent step set at t; and its rollout."""
+        high, coming = stage.high_cluster, stage.coming
+        found = events_only_step(self.index.high, high, coming, t - stage.start, rng)
+        if found is None:
+            step, share = most_frequent_at(self.index, t, rng)
+            rollout = FrequentRollout(self.index)
+        else:
+            step, share, event = found
+            rollout = EventRollout(self.index, high, coming.sequence, coming.index,
+                                   tuple(history.steps[stage.start:t]), None, self.two_stage)
+            if event != coming.index:
+                rollout.begin(event)
+            rollout.so_far += (step,)
         return Prediction(step, t, self.method, confidence=stage.posterior[high] * share,
                           high_cluster=_cluster_id(high), posterior=_labelled(stage.posterior),
-                          event=stage.coming.key, explained=explained)
+                          event=coming.key, explained=explained), rollout
 
 
 class TwoStagePredictor(EventPredictor):
     """The paper's two-stage method: high-level cluster, coming event, low-level cluster."""
 
     method = 'two-stage'
+    two_stage = True
 
-    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+    def _predict(self, history: StepSequence,
+                 rng: random.Random) -> tuple[Prediction, Rollout | None]:
         """Predict s_{t+1} by the Online Execution Phase of the two-stage model.
 
         Parameters
@@ -510,7 +771,7 @@ class TwoStagePredictor(EventPredictor):
 
         Returns
         -------
-        Prediction
+        Prediction, Rollout
             The most frequent next step set of the matching members of z_l*, with the clusters,
             their posteriors, the coming event, the confidence p(z_h*) p(z_l*) x the step's
             share among the voting members, and ``explained`` (false when nearest clusters stood
@@ -545,16 +806,19 @@ class TwoStagePredictor(EventPredictor):
                 # Step 5: the most frequent next step set of z_l*'s members.
                 step, share = next_step_set(low_votes, low, rng)
                 if step != END:
-                    high = stage.high_cluster
+                    high, coming = stage.high_cluster, stage.coming
+                    rollout = EventRollout(self.index, high, coming.sequence, coming.index,
+                                           tuple(history.steps[stage.start:t]) + (step,), low,
+                                           self.two_stage)
                     return Prediction(
                         step, t, self.method,
                         confidence=stage.posterior[high] * (low_posterior[low] * share),
                         high_cluster=_cluster_id(high), low_cluster=low,
                         posterior=_labelled(stage.posterior),
                         low_posterior=_labelled(low_posterior),
-                        event=stage.coming.key, explained=explained,
-                    )
-        return self._events_only(t, stage, explained, rng)
+                        event=coming.key, explained=explained,
+                    ), rollout
+        return self._events_only(history, t, stage, explained, rng)
 
 
 class OneStagePredictor(Predictor):
@@ -569,7 +833,8 @@ class OneStagePredictor(Predictor):
         super().__init__(model, index)
         self.one_stage: OneStageIndex = build_one_stage_index(model)
 
-    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+    def _predict(self, history: StepSequence,
+                 rng: random.Random) -> tuple[Prediction, Rollout | None]:
         """Predict s_{t+1} from the members who performed the same primary actions.
 
         Parameters
@@ -581,7 +846,7 @@ class OneStagePredictor(Predictor):
 
         Returns
         -------
-        Prediction
+        Prediction, Rollout
             The most frequent next step set of the matching members of the most likely cluster
             of primary-action sequences, with ``high_cluster`` (that cluster) and ``posterior``.
             Step None once the task is complete.
@@ -611,7 +876,16 @@ class OneStagePredictor(Predictor):
         step, share = _mode(entry[cluster], rng)
         return Prediction(step, t, self.method, confidence=posterior[cluster] * share,
                           high_cluster=_cluster_id(cluster), posterior=_labelled(posterior),
-                          explained=explained)
+                          explained=explained), MembersRollout(
+            self.index, lambda: self._futures(t, primaries, cluster, explained), step)
+
+    def _futures(self, t: int, primaries: tuple, cluster: Cluster, explained: bool) -> Counter:
+        """The step sequences of ``cluster``'s members who voted at t (nearest: not explained)."""
+        if explained:
+            return self.one_stage.futures[(t, primaries)][cluster]
+        found = self.nearest_cache(('one-stage futures', t), primaries,
+                                   self.one_stage.futures_by_time.get(t, _EMPTY))
+        return _sum_counters(_merge(found)[cluster])
 
 
 class MostFrequentPredictor(Predictor):
@@ -619,7 +893,8 @@ class MostFrequentPredictor(Predictor):
 
     method = 'most-frequent'
 
-    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+    def _predict(self, history: StepSequence,
+                 rng: random.Random) -> tuple[Prediction, Rollout | None]:
         """Predict s_{t+1} as the most frequent step set at time step t.
 
         Parameters
@@ -631,7 +906,7 @@ class MostFrequentPredictor(Predictor):
 
         Returns
         -------
-        Prediction
+        Prediction, Rollout
             The step set and its share among the training people as confidence; NOOP with
             confidence 0 if no one got that far. Step None once the task is complete.
 
@@ -644,7 +919,7 @@ class MostFrequentPredictor(Predictor):
         if t >= self.index.total_steps:
             return self._task_complete(t)
         step, share = most_frequent_at(self.index, t, rng)
-        return Prediction(step, t, self.method, confidence=share)
+        return Prediction(step, t, self.method, confidence=share), FrequentRollout(self.index)
 
 
 class MarkovPredictor(Predictor):
@@ -652,7 +927,8 @@ class MarkovPredictor(Predictor):
 
     method = 'markov'
 
-    def predict(self, history: StepSequence, rng: random.Random) -> Prediction:
+    def _predict(self, history: StepSequence,
+                 rng: random.Random) -> tuple[Prediction, Rollout | None]:
         """Predict s_{t+1} as the step set that most often followed s_t in training.
 
         Parameters
@@ -664,7 +940,7 @@ class MarkovPredictor(Predictor):
 
         Returns
         -------
-        Prediction
+        Prediction, Rollout
             The step set and its share among the transitions from s_t as confidence; at t = 0,
             or after a step set no training person performed before another, the most frequent
             step set at t. Step None once the task is complete.
@@ -682,7 +958,7 @@ class MarkovPredictor(Predictor):
             step, share = most_frequent_at(self.index, t, rng)
         else:
             step, share = _mode(following, rng)
-        return Prediction(step, t, self.method, confidence=share)
+        return Prediction(step, t, self.method, confidence=share), MarkovRollout(self.index, step)
 
 
 PREDICTORS: dict[str, type[Predictor]] = {

@@ -214,8 +214,8 @@ def test_fallback_events_only_step(toy, clusters):
     x, _ = clusters
     high = build_index(toy).high
     rng = random.Random(0)
-    assert events_only_step(high, x, ComingEvent.of(ABC, 1, 2), 1, rng) == ((), 2 / 3)
-    assert events_only_step(high, x, ComingEvent.of(ABC, 1, 2), 2, rng) == (C, 1.0)   # next event
+    assert events_only_step(high, x, ComingEvent.of(ABC, 1, 2), 1, rng) == ((), 2 / 3, 1)
+    assert events_only_step(high, x, ComingEvent.of(ABC, 1, 2), 2, rng) == (C, 1.0, 2)  # next
     assert events_only_step(high, x, ComingEvent.of(ABC, 2, 4), 2, rng) is None      # all over
 
 
