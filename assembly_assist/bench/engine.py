@@ -2,10 +2,13 @@
 
 For each size, generated bookcase demonstrations (seed 1) are trained on, then held-out generated
 people (seed 2) are fed one action at a time to an OnlineSession; the latency of one update is the
-time of ``OnlineSession.add`` of a primary action (the action in, the prediction out).
+time of ``OnlineSession.add`` of a primary action (the action in, the prediction out). The latency
+of ``Predictor.predict_steps`` with horizon ``HORIZON`` is timed after every history of the same
+people (what infer_node adds for ``/assembly/predicted_steps``).
 """
 from __future__ import annotations
 
+import random
 import statistics
 import time
 import tracemalloc
@@ -19,9 +22,10 @@ from assembly_assist.method.bookcase import generate_users
 from assembly_assist.method.model import train
 from assembly_assist.method.predictors import make_predictor
 from assembly_assist.method.session import PRIMARY, OnlineSession
-from assembly_assist.method.steps import event_labels, split_steps
+from assembly_assist.method.steps import StepSequence, event_labels, split_steps
 
 HELD_OUT = 60
+HORIZON = 3
 
 
 def _latencies(model, predictor, people):
@@ -33,6 +37,18 @@ def _latencies(model, predictor, people):
             start = time.perf_counter()
             if session.add(token).kind == PRIMARY:
                 latencies.append(time.perf_counter() - start)
+    return np.array(latencies)
+
+
+def _steps_latencies(predictor, people):
+    rng = random.Random(0)
+    latencies = []
+    for person in people:
+        for t in range(len(person.steps)):
+            history = StepSequence(person.primaries[:t], person.steps[:t], person.part_steps[:t])
+            start = time.perf_counter()
+            predictor.predict_steps(history, HORIZON, rng)
+            latencies.append(time.perf_counter() - start)
     return np.array(latencies)
 
 
@@ -54,10 +70,13 @@ def bench_size(task, size, held_out):
     tracemalloc.stop()
     _latencies(model, predictor, held_out[:5])          # warm-up: the same predictor's caches
     latencies = _latencies(model, predictor, held_out)
+    steps = _steps_latencies(predictor, [split_steps(d.tokens, task) for d in held_out])
     return {'size': size, 'distinct_event_sequences': distinct, 'train_s': seconds,
             'peak_mib': peak / 2**20, 'updates': len(latencies),
             'median_ms': statistics.median(latencies) * 1e3,
-            'p99_ms': float(np.percentile(latencies, 99)) * 1e3}
+            'p99_ms': float(np.percentile(latencies, 99)) * 1e3,
+            'steps_median_ms': statistics.median(steps) * 1e3,
+            'steps_p99_ms': float(np.percentile(steps, 99)) * 1e3}
 
 
 def run(args):
@@ -68,9 +87,11 @@ def run(args):
             for size in tqdm(args.sizes, desc='bench engine', unit='size')]
     print(f'bookcase task, 32 primary actions; {HELD_OUT} held-out generated people')
     print(f"{'demos':>7} {'distinct ev.seq':>15} {'train s':>8} {'peak MiB':>9} "
-          f"{'updates':>8} {'median ms':>10} {'p99 ms':>8}")
+          f"{'updates':>8} {'median ms':>10} {'p99 ms':>8} "
+          f"{f'H={HORIZON} median ms':>16} {f'H={HORIZON} p99 ms':>13}")
     for row in rows:
         print(f"{row['size']:>7} {row['distinct_event_sequences']:>15} {row['train_s']:>8.2f} "
               f"{row['peak_mib']:>9.1f} {row['updates']:>8} {row['median_ms']:>10.3f} "
-              f"{row['p99_ms']:>8.3f}")
+              f"{row['p99_ms']:>8.3f} {row['steps_median_ms']:>16.3f} "
+              f"{row['steps_p99_ms']:>13.3f}")
     return 0

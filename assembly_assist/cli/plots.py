@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import matplotlib
 
 matplotlib.use('Agg')
@@ -97,11 +99,10 @@ def plot_event_sequences(model, path):
     plt.close(fig)
 
 
-def plot_accuracy(report, path, title=''):
-    """Accuracy of every method at each time step (like the paper's Fig. 6)."""
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    for method, result in report['methods'].items():
-        curve = result['per_timestep']
+def _accuracy_panel(ax, results, steps):
+    """One method's curve per entry of ``results`` (method -> summary): accuracy at each step."""
+    for method, result in results.items():
+        curve = [math.nan if a is None else a for a in result['per_timestep']]
         ax.plot(
             range(1, len(curve) + 1),
             curve,
@@ -109,14 +110,56 @@ def plot_accuracy(report, path, title=''):
             markersize=3,
             label=f'{method} ({result["mean"]:.3f})',
         )
-    ax.set_xlabel('time step t (predicting the step set before primary action t)')
-    ax.set_ylabel('accuracy')
+    ax.set_xlim(0.5, steps + 0.5)
     ax.set_ylim(-0.02, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_title(
-        title or f'leave-one-user-out, {report["n_users"]} users, {report["trials"]} trials'
-    )
+    ax.legend(fontsize=7)
+
+
+def plot_accuracy(report, path, title=''):
+    """Accuracy of every method at each time step (like the paper's Fig. 6).
+
+    With a horizon (``evaluate --horizon K``), one panel per k = 1..K below it: the accuracy
+    of the prediction k steps ahead at each time step predicted, and a last panel with each
+    method's mean accuracy against k (standard errors as bars).
+    """
+    methods = report['methods']
+    horizon = len(next(iter(methods.values())).get('horizon', {'1': None}))
+    steps = max(len(r['per_timestep']) for r in methods.values())
+    title = title or f'leave-one-user-out, {report["n_users"]} users, {report["trials"]} trials'
+    if horizon == 1:
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        _accuracy_panel(ax, methods, steps)
+        ax.set_xlabel('time step t (predicting the step set before primary action t)')
+        ax.set_ylabel('accuracy')
+        ax.set_title(title)
+    else:
+        columns = 2
+        rows = math.ceil((horizon + 1) / columns)
+        fig, axes = plt.subplots(rows, columns, figsize=(12, 3.4 * rows), squeeze=False)
+        for k in range(1, horizon + 1):
+            ax = axes.flat[k - 1]
+            _accuracy_panel(ax, {m: r['horizon'][str(k)] for m, r in methods.items()}, steps)
+            ax.set_title(f'k = {k} steps ahead (predicted after primary action t - {k})'
+                         if k > 1 else 'next step (k = 1)', fontsize=10)
+            ax.set_xlabel('time step t predicted')
+            ax.set_ylabel('accuracy')
+        ax = axes.flat[horizon]
+        ks = range(1, horizon + 1)
+        for method, result in methods.items():
+            ax.errorbar(ks, [result['horizon'][str(k)]['mean'] for k in ks],
+                        yerr=[result['horizon'][str(k)]['se'] for k in ks],
+                        marker='o', markersize=3, capsize=3, label=method)
+        ax.set_xticks(list(ks))
+        ax.set_xlabel('k (steps ahead)')
+        ax.set_ylabel('mean accuracy over users')
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        ax.set_title('mean accuracy k steps ahead', fontsize=10)
+        for ax in axes.flat[horizon + 1:]:
+            ax.set_visible(False)
+        fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

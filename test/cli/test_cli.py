@@ -40,6 +40,55 @@ def test_evaluate_writes_the_report_and_plot(tmp_path):
     assert plot.stat().st_size > 10_000
 
 
+def test_evaluate_horizon_adds_the_accuracy_k_steps_ahead(tmp_path):
+    report_path, plot = tmp_path / 'r.json', tmp_path / 'acc.png'
+    done = cli('evaluate', *SHELF, '--methods', 'two-stage,event', '--trials', '2',
+               '--horizon', '3', '--out', report_path, '--plot', plot, '--no-progress')
+    assert done.returncode == 0, done.stderr
+    report = json.loads(report_path.read_text())
+    for method in ('two-stage', 'event'):
+        result = report['methods'][method]
+        assert {'mean', 'se', 'per_user', 'per_timestep'} <= set(result)
+        assert list(result['horizon']) == ['1', '2', '3']
+        assert result['horizon']['1']['mean'] == result['mean']
+        assert set(result['horizon']['3']) == {'mean', 'se', 'per_user', 'per_timestep'}
+    lines = done.stdout.splitlines()
+    header = next(i for i, line in enumerate(lines) if 'k steps ahead' in line)
+    assert lines[header].split()[-3:] == ['1', '2', '3']
+    assert lines[header + 1].split()[0] == 'two-stage:' and len(lines[header + 1].split()) == 4
+    assert plot.stat().st_size > 30_000                  # a panel per k and the means
+    too_far = cli('evaluate', *SHELF, '--horizon', '13', '--out', tmp_path / 'x.json')
+    assert too_far.returncode == 2 and 'longer than task shelf_game' in too_far.stderr
+    assert not (tmp_path / 'x.json').exists()
+
+
+def test_predict_horizon_prints_the_steps_and_their_probabilities():
+    model = ROOT / 'models/shelf_game.json'
+    tokens = ['lr_left', 'sm_left', 'cl']
+    plain = cli('predict', '--model', model, *tokens).stdout.splitlines()
+    done = cli('predict', '--model', model, '--horizon', '4', *tokens)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == plain[0]                          # the single step, unchanged
+    steps = lines[1].split(';')
+    assert len(steps) == 4 and steps[0] == lines[0]
+    assert all(step == 'NOOP' or step.replace(',', '').replace('_', '').isalpha()
+               for step in steps)
+    label, numbers = lines[2].split(': ')
+    probabilities = [float(p) for p in numbers.split(';')]
+    assert label == 'probabilities' and len(probabilities) == 4
+    assert probabilities == sorted(probabilities, reverse=True) and 0 < probabilities[-1] <= 1
+    assert lines[3:] == plain[1:]
+    # Near the end, fewer steps than asked for: the shelf game has 12 connections.
+    connections = ['cl', 'cr', 's1l', 's1r', 's2l', 's2r', 's3l', 's3r', 's4l', 's4r']
+    late = cli('predict', '--model', model, '--horizon', '5', *connections).stdout.splitlines()
+    assert len(late[1].split(';')) == 2 and len(late[2].split(';')) == 2
+    done = cli('predict', '--model', model, '--horizon', '5', *connections, 's5l', 's5r')
+    assert done.stdout.splitlines()[:3] == ['', '', 'probabilities: 1.000']   # complete
+    bad = cli('predict', '--model', model, '--horizon', '0')
+    assert bad.returncode == 2 and 'positive integer' in bad.stderr
+
+
 def test_bad_input_is_one_clear_line_and_a_non_zero_exit(tmp_path):
     bad = tmp_path / 'bad.csv'
     bad.write_text('user,actions\nu1,cl zap\n')

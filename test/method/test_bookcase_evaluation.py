@@ -118,3 +118,19 @@ def test_leave_one_user_out_on_the_bundled_users_keeps_the_papers_order():
     assert means == pytest.approx(README_BOOKCASE, abs=0.005)
     assert report['tests']['two-stage vs event']['p'] < 0.01
     assert report['tests']['event vs one-stage']['p'] < 0.01
+
+
+def test_bundled_users_two_stage_accuracy_falls_with_the_horizon():
+    """100 trials, over time steps 5 to 32: 0.903, 0.873, 0.861, 0.860, 0.795 for k = 1..5."""
+    horizon = 4
+    report = evaluate(BOOKCASE, bundled_users(), ['two-stage', 'most-frequent'], trials=3,
+                      progress=False, horizon=horizon)
+
+    def common(method, k):
+        curve = report['methods'][method]['horizon'][str(k)]['per_timestep'][horizon - 1:]
+        return sum(curve) / len(curve)
+
+    two_stage = [common('two-stage', k) for k in range(1, horizon + 1)]
+    assert two_stage[-1] < two_stage[0]
+    assert all(a <= two_stage[0] + 1e-9 for a in two_stage)
+    assert all(a > common('most-frequent', 1) for a in two_stage)

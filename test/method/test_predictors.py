@@ -8,6 +8,7 @@ import pytest
 from assembly_assist.io.demonstrations import load_demonstrations
 from assembly_assist.io.model_file import load_model, save_model
 from assembly_assist.io.task_file import load_task
+from assembly_assist.method.demonstration import Demonstration
 from assembly_assist.method.index import (
     END,
     NO_CLUSTER,
@@ -20,17 +21,22 @@ from assembly_assist.method.model import train
 from assembly_assist.method.predictors import (
     METHODS,
     NEAREST_CACHE_SIZE,
+    STEPS_SEPARATOR,
     ComingEvent,
     EventPredictor,
+    EventRollout,
     MarkovPredictor,
+    MembersRollout,
     MostFrequentPredictor,
     NearestCache,
     OneStagePredictor,
     Predictor,
+    Rolled,
     TwoStagePredictor,
     coming_event,
     event_start,
     events_only_step,
+    format_steps,
     high_level_posterior,
     history_events,
     low_level_posterior,
@@ -428,3 +434,108 @@ def test_events_from_needs_trains_and_predicts(tmp_path):
     prediction = make_predictor(loaded).predict(split_steps(tokens, task), random.Random(0))
     assert prediction.event == (('shelf',), 0)
     assert prediction.step == ('shelf',)
+
+
+# Several steps ahead (predict_steps).
+
+HISTORIES = ['', 'fa p1', 'fa p1 p2', 'fa p1 p2 fb p3', 'fc p1', 'fa p1 fa p2', 'fb p1',
+             'fc p1 p2 fa p3', 'fa p1 p2 fb p3 p4 fc p5']
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_the_first_of_the_steps_is_the_prediction(toy, method):
+    predictor = make_predictor(toy, method)
+    for text in HISTORIES:
+        for seed in range(4):
+            steps = predictor.predict_steps(history(text), 4, random.Random(seed))
+            assert steps[0] == predictor.predict(history(text), random.Random(seed))
+            t = len(history(text).steps)
+            assert len(steps) == min(4, 6 - t)            # no step past the task's end
+            assert [p.time_step for p in steps] == list(range(t, t + len(steps)))
+            assert all(p.method == method and p.step is not None for p in steps)
+            confidences = [p.confidence for p in steps]
+            assert confidences == sorted(confidences, reverse=True)   # a path's probability
+            again = predictor.predict_steps(history(text), 4, random.Random(seed))
+            assert again == steps
+
+
+@pytest.mark.parametrize('method', METHODS)
+def test_steps_of_a_complete_task_are_nothing(toy, method):
+    steps = make_predictor(toy, method).predict_steps(history(X1_TEXT), 3, random.Random(0))
+    assert [(p.step, p.time_step) for p in steps] == [(None, 6)]
+    assert format_steps(steps) == ''
+
+
+X1_TEXT = 'fa p1 p2 fb p3 p4 fc p5 p6'
+
+
+@pytest.mark.parametrize('horizon', [0, -1, 1.5, '3', True, None])
+def test_horizon_is_validated(toy, horizon):
+    with pytest.raises(ValueError, match='horizon must be a positive int'):
+        make_predictor(toy).predict_steps(history('fa p1'), horizon, random.Random(0))
+
+
+def test_two_stage_rolls_forward_over_the_members_futures(toy, clusters):
+    x, _ = clusters
+    steps = make_predictor(toy).predict_steps(history('fa p1 p2'), 4, random.Random(0))
+    # Event b's dominant low-level cluster (X1, X1, Y, Y, Y; X3's b, b is a singleton) fetch b
+    # once, then nothing; then the members are done with b and the next event, c, begins.
+    assert [(p.step, p.event, p.low_cluster) for p in steps] == [
+        (B, (B, 0), 0), ((), (B, 0), 0), (C, (C, 0), 0), ((), (C, 0), 0)]
+    assert all(p.high_cluster == x and p.confidence == 1.0 for p in steps)
+    assert format_steps(steps) == STEPS_SEPARATOR.join(['b', 'NOOP', 'c', 'NOOP'])
+    # Events only: X's members who performed a, b, c: one of three (X3) fetched b again.
+    event = make_predictor(toy, 'event').predict_steps(history('fa p1 p2'), 4, random.Random(0))
+    assert [(p.step, p.confidence) for p in event] == [
+        (B, 1.0), ((), 2 / 3), (C, 2 / 3), ((), 2 / 3)]
+
+
+def test_rollout_when_the_matching_members_run_out(toy, clusters):
+    x, _ = clusters
+    index = build_index(toy)
+    rng = random.Random(0)
+    # Nobody of a's low-level cluster did a, b within a: events only at position 2 of a, where
+    # no member of X was either; so b begins, with its low-level cluster of most members.
+    rollout = EventRollout(index, x, ABC, 0, (A, B), 0, two_stage=True)
+    rolled = [rollout.next(t, rng) for t in range(2, 7)]
+    assert rolled[:4] == [Rolled(B, 1.0, (B, 0), 0), Rolled((), 1.0, (B, 0), 0),
+                          Rolled(C, 1.0, (C, 0), 0), Rolled((), 1.0, (C, 0), 0)]
+    # Past the last event: the most frequent step set at that time step (nobody got to t = 6).
+    assert rolled[4] == Rolled((), 0.0)
+    # One-stage: members' futures, then the most frequent step set at each time step.
+    futures = MembersRollout(index, lambda: Counter({(A, (), B): 2, (C, (), A): 1}), A)
+    assert futures.next(1, rng) == Rolled((), 1.0)
+    assert futures.next(2, rng) == Rolled(B, 1.0)
+    nobody = MembersRollout(index, lambda: Counter({(A, (), B): 2}), C)
+    assert nobody.next(1, rng) == Rolled(*most_frequent_at(index, 1, rng))
+
+
+def test_events_only_rollout_ends_an_event_when_most_members_had():
+    # Three people with events a, b, c; only one of them fetched nothing more within a.
+    demos = [Demonstration(f'u{i}', tuple(text.split())) for i, text in enumerate([
+        'fa p1 p2 fb p3 p4 fc p5 p6', 'fa p1 fb p2 p3 p4 fc p5 p6',
+        'fa p1 fb p2 p3 p4 fc p5 p6'])]
+    model = train(TOY, demos)
+    index = build_index(model)
+    cluster = int(model.high.person_cluster[0])
+    coming = ComingEvent.of(ABC, 0, 0)
+    # The next-step prediction at position 1 of a is the one member's NOOP ...
+    assert events_only_step(index.high, cluster, coming, 1, random.Random(0)) == ((), 1.0, 0)
+    # ... but rolled on from a, two of three had begun b: the rollout goes on with b.
+    rollout = EventRollout(index, cluster, ABC, 0, (A,), None, two_stage=False)
+    assert rollout.next(1, random.Random(0)) == Rolled(B, 1.0, (B, 0))
+
+
+def test_markov_and_most_frequent_roll_on(toy):
+    # Transitions (weights 2 X1, 1 X3, 3 Y): NOOP -> b 6 of 11, b -> NOOP 5 of 7.
+    markov = make_predictor(toy, 'markov').predict_steps(history('fa p1 p2'), 3,
+                                                          random.Random(0))
+    assert [p.step for p in markov] == [B, (), B]
+    assert [p.confidence for p in markov] == pytest.approx(
+        [6 / 11, 6 / 11 * 5 / 7, 6 / 11 * 5 / 7 * 6 / 11])
+    frequent = make_predictor(toy, 'most-frequent').predict_steps(history(''), 6,
+                                                                   random.Random(0))
+    steps = [p.step for p in frequent]
+    assert steps[1:4] == [(), B, ()] and steps[5] == ()      # the majority at each t
+    assert steps[4] in (A, C)                                # 3 and 3: a tie
+    assert [p.confidence for p in frequent][1:4] == pytest.approx([.5, .5, .5 * 5 / 6])
