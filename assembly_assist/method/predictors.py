@@ -478,23 +478,27 @@ class EventRollout(FrequentRollout):
     performed and rolled within it (``so_far``) and its low-level cluster z_l* (``low``; None:
     events only). Each step:
 
-    - low-level: z_l*'s members who performed ``so_far`` within the event vote on the next
-      step set (step 5 of the Online Execution Phase); when most of them had finished the event
-      (``END``), the next event of ``sequence`` begins;
-    - events only, when the event has no dominant low-level cluster, or no member of z_l*
-      performed ``so_far`` (the matching members ran out), or for the events-only method: z_h*'s
-      members who performed ``sequence`` vote on the step set at that position of the event
-      (``events_only_step``) while at least half of them were still in it; then the next
-      event begins;
-    - a begun event's z_l* (two-stage only) is the low-level cluster with the most members who
-      performed the event's step sets rolled so far (step 4 without nearest members), and
-      p(z_l*) enters the share of the next step set;
+    - low-level: z_l*'s members who performed ``so_far`` within the event (or, when none did,
+      those nearest to it: ``low_level_posterior``, step 4) vote on the next step set (step 5
+      of the Online Execution Phase); when most of them had finished the event (``END``), the
+      next event of ``sequence`` begins;
+    - events only, when the event has no dominant low-level cluster, or no member of z_l* is
+      among the voters (the matching members ran out, e.g. past the longest member's event),
+      or for the events-only method: z_h*'s members who performed ``sequence`` vote on the step
+      set at that position of the event (``events_only_step``) while at least half of them
+      were still in it; then the next event begins;
+    - a begun event's z_l* (two-stage only) is the low-level cluster with the most voters for
+      the event's step sets rolled so far (step 4), and p(z_l*) enters the share of the next
+      step set; the person's clusters in earlier events do not carry over (low-level clusters
+      are learned per event, Sec. III-C);
     - past the last event of ``sequence``, the most frequent step set at each time step.
     """
 
     def __init__(self, index: InferenceIndex, high_cluster: Cluster, sequence: EventSequence,
-                 event: int, so_far: tuple[Step, ...], low: Cluster | None, two_stage: bool):
+                 event: int, so_far: tuple[Step, ...], low: Cluster | None, two_stage: bool,
+                 cache: NearestCache):
         super().__init__(index)
+        self.cache = cache
         self.high_cluster = high_cluster
         self.sequence = sequence
         self.event = event
@@ -521,15 +525,15 @@ class EventRollout(FrequentRollout):
             low_share = 1.0
             if self.choose_low:
                 self.choose_low = False
-                entry = self.index.low.prefix.get((key, len(self.so_far), self.so_far))
-                if entry and self.index.low.has_dominant.get(key):
-                    counts = {c: counter.total() for c, counter in entry.items()}
-                    self.low, low_share = _mode(counts, rng)
+                if self.index.low.has_dominant.get(key):
+                    votes = low_level_posterior(self.index.low, key, self.so_far, self.cache)
+                    if votes.counts:
+                        self.low, low_share = _mode(votes.counts, rng)
             if self.low is not None:
-                entry = self.index.low.prefix.get((key, len(self.so_far), self.so_far), _EMPTY)
-                counter = entry.get(self.low)
+                votes = low_level_posterior(self.index.low, key, self.so_far, self.cache)
+                counter = votes.next_steps.get(self.low)
                 if counter is None:
-                    self.low = None                     # the members ran out: events only
+                    self.low = None                     # no member of z_l* near: events only
                     continue
                 step, share = _mode(counter, rng)
                 if step != END:
@@ -743,7 +747,8 @@ class EventPredictor(Predictor):
         else:
             step, share, event = found
             rollout = EventRollout(self.index, high, coming.sequence, coming.index,
-                                   tuple(history.steps[stage.start:t]), None, self.two_stage)
+                                   tuple(history.steps[stage.start:t]), None, self.two_stage,
+                                   self.nearest_cache)
             if event != coming.index:
                 rollout.begin(event)
             rollout.so_far += (step,)
@@ -809,7 +814,7 @@ class TwoStagePredictor(EventPredictor):
                     high, coming = stage.high_cluster, stage.coming
                     rollout = EventRollout(self.index, high, coming.sequence, coming.index,
                                            tuple(history.steps[stage.start:t]) + (step,), low,
-                                           self.two_stage)
+                                           self.two_stage, self.nearest_cache)
                     return Prediction(
                         step, t, self.method,
                         confidence=stage.posterior[high] * (low_posterior[low] * share),

@@ -121,7 +121,7 @@ def test_leave_one_user_out_on_the_bundled_users_keeps_the_papers_order():
 
 
 def test_bundled_users_two_stage_accuracy_falls_with_the_horizon():
-    """100 trials, over time steps 5 to 32: 0.903, 0.873, 0.861, 0.860, 0.795 for k = 1..5."""
+    """100 trials, over time steps 5 to 32: 0.903, 0.879, 0.865, 0.863, 0.798 for k = 1..5."""
     horizon = 4
     report = evaluate(BOOKCASE, bundled_users(), ['two-stage', 'most-frequent'], trials=3,
                       progress=False, horizon=horizon)

@@ -494,14 +494,19 @@ def test_rollout_when_the_matching_members_run_out(toy, clusters):
     x, _ = clusters
     index = build_index(toy)
     rng = random.Random(0)
-    # Nobody of a's low-level cluster did a, b within a: events only at position 2 of a, where
-    # no member of X was either; so b begins, with its low-level cluster of most members.
-    rollout = EventRollout(index, x, ABC, 0, (A, B), 0, two_stage=True)
-    rolled = [rollout.next(t, rng) for t in range(2, 7)]
+    # No member of a's low-level clusters had a third step set within a, nor any of X's
+    # members: both stages have run out, so b begins, with its low-level cluster of most
+    # members (X3's b, b style is a singleton: cluster 0, all of them).
+    rollout = EventRollout(index, x, ABC, 0, (A, (), ()), 0, True, NearestCache())
+    rolled = [rollout.next(t, rng) for t in range(3, 8)]
     assert rolled[:4] == [Rolled(B, 1.0, (B, 0), 0), Rolled((), 1.0, (B, 0), 0),
                           Rolled(C, 1.0, (C, 0), 0), Rolled((), 1.0, (C, 0), 0)]
-    # Past the last event: the most frequent step set at that time step (nobody got to t = 6).
+    # Past the last event: the most frequent step set at that time step (nobody got to t = 7).
     assert rolled[4] == Rolled((), 0.0)
+    # Nobody did a, b within a: the nearest members of z_l* (a, NOOP) vote, as in step 4; they
+    # had finished a, so b begins.
+    nearest = EventRollout(index, x, ABC, 0, (A, B), 0, True, NearestCache())
+    assert nearest.next(2, rng) == Rolled(B, 1.0, (B, 0), 0)
     # One-stage: members' futures, then the most frequent step set at each time step.
     futures = MembersRollout(index, lambda: Counter({(A, (), B): 2, (C, (), A): 1}), A)
     assert futures.next(1, rng) == Rolled((), 1.0)
@@ -522,7 +527,7 @@ def test_events_only_rollout_ends_an_event_when_most_members_had():
     # The next-step prediction at position 1 of a is the one member's NOOP ...
     assert events_only_step(index.high, cluster, coming, 1, random.Random(0)) == ((), 1.0, 0)
     # ... but rolled on from a, two of three had begun b: the rollout goes on with b.
-    rollout = EventRollout(index, cluster, ABC, 0, (A,), None, two_stage=False)
+    rollout = EventRollout(index, cluster, ABC, 0, (A,), None, False, NearestCache())
     assert rollout.next(1, random.Random(0)) == Rolled(B, 1.0, (B, 0))
 
 
