@@ -35,6 +35,12 @@ of primary-action sequences, then the most frequent next step of the matching me
 ``most-frequent`` (the most frequent step set at each time step) and ``markov`` (a first-order
 Markov chain on step sets).
 
+``predict_steps(history, horizon, rng)`` gives the next H step sets from the same inference: the
+Online Execution Phase runs once and the later step sets are rolled forward from what it found
+(the two-stage method along z_h*'s most likely event sequence, over the futures of the matching
+low-level members of each coming event; ``EventRollout``); ``format_steps`` joins them for
+``/assembly/predicted_steps``.
+
 A predictor only reads its model's ``InferenceIndex`` (module ``index``), so predictors of the
 same model can share one (``make_predictor(model, method, index)``); each keeps its own bounded
 cache of nearest-candidate searches.
@@ -630,13 +636,17 @@ class Predictor(ABC):
         Notes
         -----
         The Online Execution Phase (paper Sec. III) runs once, for s_{t+1}; the later step sets
-        are rolled forward from what it found, without re-inferring the clusters: two-stage
-        and events only along the most likely event sequence of z_h* (``EventRollout``: the
-        low-level members' futures within each coming event, then the events-only votes of
-        z_h*'s members, then the most frequent step set at each time step); one-stage over
-        the futures of the matching members of its cluster (``MembersRollout``); Markov by
-        running the chain on from the predicted step set; most-frequent, and every prediction
-        made without a cluster, by the most frequent step set at each time step.
+        are rolled forward from what it found, without re-inferring z_h* or the event sequence:
+        two-stage and events only along the most likely event sequence of z_h*
+        (``EventRollout``: within each coming event, the futures of z_l*'s members who
+        performed the step sets so far, nearest ones standing in as in step 4; the next event
+        when most of them had finished; when z_l*'s members run out, the events-only votes of
+        z_h*'s members while at least half of them were still in the event; past the last
+        event, the most frequent step set at each time step); one-stage over the futures of
+        the matching members of its cluster (``MembersRollout``), then the most frequent step
+        set; Markov by running the chain on from the predicted step set; most-frequent, and
+        every prediction made without a cluster, by the most frequent step set at each time
+        step.
         """
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
             raise ValueError(f'horizon must be a positive int, not {horizon!r}')

@@ -488,6 +488,7 @@ def test_two_stage_rolls_forward_over_the_members_futures(toy, clusters):
     event = make_predictor(toy, 'event').predict_steps(history('fa p1 p2'), 4, random.Random(0))
     assert [(p.step, p.confidence) for p in event] == [
         (B, 1.0), ((), 2 / 3), (C, 2 / 3), ((), 2 / 3)]
+    assert format_steps(event, threshold=0.9) == 'b;;;'     # below it: abstain, as one step
 
 
 def test_rollout_when_the_matching_members_run_out(toy, clusters):
