@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import ClassVar, NamedTuple
 
-from assembly_assist.interfaces import METHODS, format_step
+from assembly_assist.interfaces import METHODS, STEPS_SEPARATOR, format_step
 from assembly_assist.method.distance import distances_to
 from assembly_assist.method.index import (
     END,
@@ -79,8 +79,6 @@ from assembly_assist.method.steps import Event, StepSequence, event_basis, event
 from assembly_assist.method.task import Task
 
 NEAREST_CACHE_SIZE = 100_000
-STEPS_SEPARATOR = ';'
-"""Between the steps of ``/assembly/predicted_steps`` (INTERFACES.md)."""
 _EMPTY: dict = {}
 _NO_STEPS: Counter = Counter()
 

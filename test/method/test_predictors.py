@@ -5,6 +5,7 @@ from collections import Counter
 
 import pytest
 
+from assembly_assist.interfaces import STEPS_SEPARATOR, parse_steps
 from assembly_assist.io.demonstrations import load_demonstrations
 from assembly_assist.io.model_file import load_model, save_model
 from assembly_assist.io.task_file import load_task
@@ -21,7 +22,6 @@ from assembly_assist.method.model import train
 from assembly_assist.method.predictors import (
     METHODS,
     NEAREST_CACHE_SIZE,
-    STEPS_SEPARATOR,
     ComingEvent,
     EventPredictor,
     EventRollout,
@@ -484,6 +484,7 @@ def test_two_stage_rolls_forward_over_the_members_futures(toy, clusters):
         (B, (B, 0), 0), ((), (B, 0), 0), (C, (C, 0), 0), ((), (C, 0), 0)]
     assert all(p.high_cluster == x and p.confidence == 1.0 for p in steps)
     assert format_steps(steps) == STEPS_SEPARATOR.join(['b', 'NOOP', 'c', 'NOOP'])
+    assert parse_steps(format_steps(steps)) == [('b',), (), ('c',), ()]
     # Events only: X's members who performed a, b, c: one of three (X3) fetched b again.
     event = make_predictor(toy, 'event').predict_steps(history('fa p1 p2'), 4, random.Random(0))
     assert [(p.step, p.confidence) for p in event] == [
