@@ -10,7 +10,8 @@ actions say which part they took (from the handover, the tray, or storage) and t
 actions close a step. One fetch runs at a time, planned from where the last one ended; it
 chains to the next without going home, and the arm goes home after ``home_after`` s with
 nothing to do. Every change is a DiagnosticStatus on ``/assembly/fetch_status`` with what is on
-the tray. The URDF is published on ``/robot_description`` (latched).
+the tray. The URDF is published on ``/robot_description`` and the workcell with the latest
+planned tool path on ``/assembly/workcell_markers`` (both latched).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import MarkerArray
 
 from assembly_assist.anticipation import scheduler
 from assembly_assist.anticipation.scheduler import HANDOVER, SchedulerError, StagingState
@@ -43,7 +45,9 @@ from assembly_assist.planner.fetch_execution import (
 )
 from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
 from assembly_assist.planner.kinematics import JOINT_NAMES, KinematicsError
+from assembly_assist.planner.markers import tool_path_marker, workcell_markers
 from assembly_assist.planner.workcell import WorkcellError
+from assembly_assist.ros.marker_messages import to_marker_array
 from assembly_assist.ros.node_util import Parameter, declare_parameters, qos_profile, run_node
 
 NODE_NAME = 'fetch_planner_node'
@@ -87,6 +91,9 @@ PARAMETERS = {
     ),
     'robot_description_topic': Parameter(
         FETCH_TOPICS['robot_description_topic'], 'the URDF (latched), as robot_state_publisher'
+    ),
+    'markers_topic': Parameter(
+        FETCH_TOPICS['markers_topic'], 'MarkerArray of the workcell and the planned tool path'
     ),
     'arrival_tolerance': Parameter(
         0.01,
@@ -201,6 +208,11 @@ class FetchPlannerNode(Node):
         self.create_publisher(
             String, value['robot_description_topic'], qos_profile(QOS['robot_description_topic'])
         ).publish(String(data=Path(value['urdf'] or bundled_path(ARM_URDF)).read_text()))
+        self.cell_markers = workcell_markers(self.planner.workcell, self.planner.task)
+        self.markers_publisher = self.create_publisher(
+            MarkerArray, value['markers_topic'], qos_profile(QOS['markers_topic'])
+        )
+        self.publish_markers()
         self.create_subscription(
             String,
             value['predicted_steps_topic'],
@@ -366,6 +378,7 @@ class FetchPlannerNode(Node):
         self.publish_status('planned', fetch.part, **values)
         self.trajectory_publisher.publish(to_joint_trajectory(trajectory))
         self.gripper_publisher.publish(to_finger_trajectory(trajectory.fingers))
+        self.publish_markers(trajectory)
         self.active = ActiveFetch.of(trajectory, self.now(), self.tolerance, self.timeout)
         self.publish_status('executing', fetch.part, **values)
         self.get_logger().info(
@@ -390,6 +403,15 @@ class FetchPlannerNode(Node):
         self.trajectory_publisher.publish(to_joint_trajectory(trajectory))
         self.active = ActiveFetch.homing(trajectory, self.now(), self.tolerance, self.timeout)
         self.get_logger().info(f'nothing to fetch: going home ({trajectory.duration:.2f} s)')
+
+    def publish_markers(self, trajectory=None) -> None:
+        """The workcell's markers, with the tool path of ``trajectory`` if one is given."""
+        markers = list(self.cell_markers)
+        if trajectory is not None:
+            markers.append(tool_path_marker(self.planner.arm, trajectory))
+        self.markers_publisher.publish(
+            to_marker_array(markers, self.get_clock().now().to_msg())
+        )
 
     def refuse(self, part: str, reason: str) -> None:
         """A request that is not queued: a failed status and a warning (throttled)."""
