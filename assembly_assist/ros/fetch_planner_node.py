@@ -44,7 +44,7 @@ from assembly_assist.planner.fetch_execution import (
     start_joints,
 )
 from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
-from assembly_assist.planner.kinematics import JOINT_NAMES, KinematicsError
+from assembly_assist.planner.kinematics import FINGER_NAMES, JOINT_NAMES, KinematicsError
 from assembly_assist.planner.markers import tool_path_marker, workcell_markers
 from assembly_assist.planner.workcell import WorkcellError
 from assembly_assist.ros.marker_messages import to_marker_array
@@ -143,17 +143,24 @@ def to_joint_trajectory(trajectory) -> JointTrajectory:
     return message
 
 
-def to_finger_trajectory(fingers) -> JointTrajectory:
-    """The JointTrajectory of a fetch's finger motion (FetchTrajectory.fingers)."""
+def to_finger_trajectory(trajectory, every: int = 10) -> JointTrajectory:
+    """The JointTrajectory of a fetch's fingers (FetchTrajectory.fingers), timed with the arm.
+
+    Every ``every``-th sample and the last (10 Hz at the 100 Hz sampling: the fingers move
+    about once a second), with velocities from the finite differences of all samples.
+    """
+    times, fingers = trajectory.times, trajectory.fingers
+    velocities = np.gradient(fingers, times, axis=0)
+    keep = sorted(set(range(0, len(times), every)) | {len(times) - 1})
     message = JointTrajectory()
-    message.joint_names = list(fingers.joint_names)
+    message.joint_names = list(FINGER_NAMES)
     message.points = [
         JointTrajectoryPoint(
-            positions=p.tolist(),
-            velocities=v.tolist(),
-            time_from_start=duration_message(t),
+            positions=fingers[i].tolist(),
+            velocities=velocities[i].tolist(),
+            time_from_start=duration_message(times[i]),
         )
-        for p, v, t in zip(fingers.positions, fingers.velocities, fingers.times)
+        for i in keep
     ]
     return message
 
@@ -377,7 +384,7 @@ class FetchPlannerNode(Node):
                       destination=fetch.destination)
         self.publish_status('planned', fetch.part, **values)
         self.trajectory_publisher.publish(to_joint_trajectory(trajectory))
-        self.gripper_publisher.publish(to_finger_trajectory(trajectory.fingers))
+        self.gripper_publisher.publish(to_finger_trajectory(trajectory))
         self.publish_markers(trajectory)
         self.active = ActiveFetch.of(trajectory, self.now(), self.tolerance, self.timeout)
         self.publish_status('executing', fetch.part, **values)
