@@ -35,6 +35,7 @@ from rclpy.qos import (  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint  # noqa: E402
+from visualization_msgs.msg import MarkerArray  # noqa: E402
 
 from assembly_assist.io.resources import bundled_path  # noqa: E402
 from assembly_assist.planner import kinematics  # noqa: E402
@@ -59,6 +60,9 @@ LATCHED = QoSProfile(
 )
 
 
+HOME_AFTER = 1.0  # s idle before the planner sends the arm home (short, for the test)
+
+
 def wait_for(predicate, timeout, what):
     """Poll predicate until true; fail naming what was awaited."""
     deadline = time.monotonic() + timeout
@@ -74,10 +78,14 @@ class Probe:
 
     def __init__(self, context):
         self.node = rclpy.create_node('fetch_ros_probe', context=context)
-        self.prediction = self.node.create_publisher(
-            String, '/assembly/predicted_secondary_action', LATCHED
+        self.predicted_steps = self.node.create_publisher(
+            String, '/assembly/predicted_steps', LATCHED
         )
         self.request = self.node.create_publisher(String, '/assembly/fetch_request', RELIABLE)
+        self.cancel = self.node.create_publisher(String, '/assembly/fetch_cancel', RELIABLE)
+        self.secondary = self.node.create_publisher(
+            String, '/assembly/secondary_action', RELIABLE
+        )
         self.raw_trajectory = self.node.create_publisher(
             JointTrajectory, '/joint_trajectory_controller/joint_trajectory', RELIABLE
         )
@@ -85,6 +93,7 @@ class Probe:
             JointTrajectory, '/gripper_controller/joint_trajectory', RELIABLE
         )
         self.trajectories, self.statuses, self.joint_states = [], [], []
+        self.finger_trajectories, self.markers = [], []
         self.lock = threading.Lock()
         self.node.create_subscription(
             JointTrajectory,
@@ -98,6 +107,15 @@ class Probe:
         self.node.create_subscription(
             JointState, '/joint_states', self._keep(self.joint_states), qos_profile_sensor_data
         )
+        self.node.create_subscription(
+            JointTrajectory,
+            '/gripper_controller/joint_trajectory',
+            self._keep(self.finger_trajectories),
+            RELIABLE,
+        )
+        self.node.create_subscription(
+            MarkerArray, '/assembly/workcell_markers', self._keep(self.markers), LATCHED
+        )
 
     def _keep(self, store):
         def callback(message):
@@ -106,14 +124,23 @@ class Probe:
 
         return callback
 
-    def status(self, message, part):
-        """The first status with this message for this part, or None."""
+    def status(self, message, part, after=0):
+        """The first status with this message for this part (from index after), or None."""
         with self.lock:
-            for status in self.statuses:
+            for status in self.statuses[after:]:
                 values = {kv.key: kv.value for kv in status.values}
                 if status.message == message and values.get('part') == part:
                     return status, values
         return None
+
+    def history(self, part, after=0):
+        """The status messages of a part from index after."""
+        with self.lock:
+            return [
+                s.message
+                for s in self.statuses[after:]
+                if {kv.key: kv.value for kv in s.values}.get('part') == part
+            ]
 
     def latest_joints(self, names=JOINT_NAMES):
         """The latest positions of the named joints (the arm's by default), or None."""
@@ -155,7 +182,12 @@ def ros(fast_workcell):
     try:
         workcell = Parameter('workcell', value=str(fast_workcell))
         nodes.append(SimArmNode(context=context, parameter_overrides=[workcell]))
-        nodes.append(FetchPlannerNode(context=context, parameter_overrides=[workcell]))
+        nodes.append(
+            FetchPlannerNode(
+                context=context,
+                parameter_overrides=[workcell, Parameter('home_after', value=HOME_AFTER)],
+            )
+        )
         probe = Probe(context)
         nodes.append(probe.node)
         for node in nodes:
@@ -278,54 +310,89 @@ def test_unknown_part_reports_failure_with_reason(ros):
     assert "unknown part 'unicorn'" in values['reason']
 
 
-def test_predicted_shelf_is_fetched_and_executed(ros):
-    probe, workcell = ros
-    arm = kinematics.load_arm(str(bundled_path('models/j2n6s300.urdf')))
-    probe.prediction.publish(String(data='shelf'))
-    wait_for(
-        lambda: probe.status('executing', 'shelf') is not None,
-        60,
-        "an 'executing' status for shelf",
-    )
-    _, values = probe.status('executing', 'shelf')
+def executed(probe, part, after, destination):
+    """Wait for the fetch of part to be done; its trajectory, finger trajectory and release."""
+    wait_for(lambda: probe.status('executing', part, after) is not None, 60, f'{part} executing')
+    _, values = probe.status('executing', part, after)
+    assert values['destination'] == destination
     duration = float(values['duration'])
-    wait_for(
-        lambda: probe.status('done', 'shelf') is not None,
-        duration + 15,
-        "a 'done' status for shelf",
-    )
+    wait_for(lambda: probe.status('done', part, after) is not None, duration + 15, f'{part} done')
     with probe.lock:
-        trajectory = probe.trajectories[-1]
-    assert list(trajectory.joint_names) == list(JOINT_NAMES)
-    times = np.array(
-        [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in trajectory.points]
-    )
+        arm, fingers = probe.trajectories[-1], probe.finger_trajectories[-1]
+    _, released = probe.status('released', part, after)
+    return arm, fingers, duration, released
+
+
+def seconds(point):
+    return point.time_from_start.sec + 1e-9 * point.time_from_start.nanosec
+
+
+def test_a_predicted_step_is_staged_on_the_tray_and_taken_from_it(ros):
+    probe, workcell = ros
+    arm_model = kinematics.load_arm(str(bundled_path('models/j2n6s300.urdf')))
+    after = len(probe.statuses)
+    probe.predicted_steps.publish(String(data='shelf'))
+    arm, fingers, duration, released = executed(probe, 'shelf', after, 'tray_1')
+    assert probe.history('shelf', after) == ['planned', 'executing', 'released', 'done']
+    assert released['tray'].startswith('tray_1=shelf,')
+    assert list(arm.joint_names) == list(JOINT_NAMES)
+    times = np.array([seconds(p) for p in arm.points])
     assert np.all(np.diff(times) > 0) and times[-1] == pytest.approx(duration, abs=1e-3)
     assert all(
-        len(p.positions) == len(p.velocities) == len(p.accelerations) == 6
-        for p in trajectory.points
+        len(p.positions) == len(p.velocities) == len(p.accelerations) == 6 for p in arm.points
     )
-    positions = np.array([p.positions for p in trajectory.points])
-    tools = kinematics.forward(arm, positions)
-    position, rotation = kinematics.pose_errors(tools, workcell.handover.pose)
-    nearest = int(np.argmin(position))
-    assert position[nearest] <= 1e-3 and rotation[nearest] <= math.radians(1.0), (
-        'never at the handover pose'
+    # the fingers: open at the start, closed while carrying, open again at the end
+    assert list(fingers.joint_names) == list(FINGER_NAMES)
+    closing = np.array([p.positions for p in fingers.points])
+    assert np.allclose(closing[0], 0.0) and np.allclose(closing[-1], 0.0)
+    assert closing.max() > 0.5 and seconds(fingers.points[-1]) == pytest.approx(duration, 1e-3)
+    # the hand is at the tray slot (the part's grasp point above it) at some sample
+    positions = np.array([p.positions for p in arm.points])
+    tool = kinematics.forward(arm_model, positions)[:, :3, 3]
+    grasp_height = workcell.tasks['shelf_game']['shelf'].grasp_height
+    place = workcell.tray[0].position + [0.0, 0.0, grasp_height]
+    assert np.min(np.linalg.norm(tool - place, axis=1)) <= 1e-3
+    # nothing more is staged for the step (the shelf waits on the tray); the person takes it
+    after = len(probe.statuses)
+    probe.secondary.publish(String(data='sf1'))
+    wait_for(lambda: probe.status('taken', 'shelf', after) is not None, 10, 'shelf taken')
+    _, taken = probe.status('taken', 'shelf', after)
+    assert taken['destination'] == 'tray' and taken['tray'].startswith('tray_1=,')
+    assert probe.status('planned', 'shelf', after) is None
+    # idle for HOME_AFTER s: the arm goes home
+    home = kinematics.forward(arm_model, workcell.home)[:3, 3]
+    wait_for(
+        lambda: np.linalg.norm(kinematics.forward(arm_model, probe.latest_joints())[:3, 3] - home)
+        <= 1e-3,
+        HOME_AFTER + 30,
+        'the arm back home',
     )
-    final = positions[-1]
-    assert np.allclose(probe.latest_joints(), final, atol=1e-3), (
-        'the simulated arm did not end at the final point'
-    )
-    end_error, _ = kinematics.pose_errors(
-        kinematics.forward(arm, probe.latest_joints()), kinematics.forward(arm, final)
-    )
-    assert end_error <= 1e-3
-    statuses = [
-        s.message
-        for s in probe.statuses
-        if {kv.key: kv.value for kv in s.values}.get('part') == 'shelf'
+    probe.predicted_steps.publish(String(data=''))
+
+
+def test_a_request_is_brought_to_the_handover(ros):
+    probe, workcell = ros
+    arm_model = kinematics.load_arm(str(bundled_path('models/j2n6s300.urdf')))
+    after = len(probe.statuses)
+    probe.request.publish(String(data='short_column'))
+    arm, _, _, released = executed(probe, 'short_column', after, 'handover')
+    assert probe.history('short_column', after) == [
+        'queued', 'planned', 'executing', 'released', 'done'
     ]
-    assert statuses == ['planned', 'executing', 'done']
+    assert released['handover'] == 'short_column'
+    positions = np.array([p.positions for p in arm.points])
+    position, rotation = kinematics.pose_errors(
+        kinematics.forward(arm_model, positions), workcell.handover.pose
+    )
+    nearest = int(np.argmin(position))
+    assert position[nearest] <= 1e-3 and rotation[nearest] <= math.radians(1.0)
+    with probe.lock:
+        latest = probe.markers[-1]
+    namespaces = {m.ns for m in latest.markers}
+    assert {'table', 'storage_rack', 'tray', 'person', 'tray_slots', 'handover',
+            'person_zone', 'tool_path'} <= namespaces
+    path = next(m for m in latest.markers if m.ns == 'tool_path')
+    assert path.header.frame_id == 'j2n6s300_link_base' and len(path.points) == len(positions)
 
 
 def test_bad_workcell_exits_with_one_line_and_no_traceback(tmp_path):
@@ -359,30 +426,41 @@ def test_bad_workcell_exits_with_one_line_and_no_traceback(tmp_path):
 
 
 class StubPlanner:
-    """A planner that raises what it is given, for the error handling of the node."""
+    """A planner of the bundled workcell whose plans raise what it is given (error handling)."""
 
-    task, parts = 'shelf_game', {'shelf': None}
+    task = 'shelf_game'
 
     def __init__(self, error):
         self.error = error
+        self.workcell = load_workcell()
+        self.parts = self.workcell.tasks[self.task]
 
-    def plan(self, part, start=None):
+    def plan(self, part, start=None, slot=None, destination='handover'):
         raise self.error
 
 
 @pytest.fixture
 def stub_node(monkeypatch):
-    """A FetchPlannerNode (not spinning) on a private context, whose planner is a StubPlanner."""
+    """A FetchPlannerNode (not spinning) on a private context, whose planner is a StubPlanner.
+
+    ``stub_node(error, **parameters)``; its statuses are collected in ``node.published``.
+    """
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=DOMAIN_ID + 1)
     nodes = []
 
-    def make(error):
+    def make(error, **parameters):
         monkeypatch.setattr(
             fetch_planner_node.FetchPlanner, 'from_files', lambda *args: StubPlanner(error)
         )
-        nodes.append(FetchPlannerNode(context=context))
-        return nodes[-1]
+        overrides = [Parameter(k, value=v) for k, v in parameters.items()]
+        node = FetchPlannerNode(context=context, parameter_overrides=overrides)
+        node.published = []
+        node.publish_status = lambda state, part, **values: node.published.append(
+            (state, part, values)
+        )
+        nodes.append(node)
+        return node
 
     try:
         yield make
@@ -394,20 +472,72 @@ def stub_node(monkeypatch):
 
 def test_a_planning_error_is_a_failed_status_and_the_node_goes_on(stub_node):
     node = stub_node(PlanningError('no way'))
-    published = []
-    node.publish_status = lambda state, part, **values: published.append((state, part, values))
-    node.queue = [('shelf', 'request'), ('shelf', 'request')]
+    node.on_request(String(data='shelf'))
+    node.on_request(String(data='shelf'))
     node.tick()
     node.tick()
-    assert published == [('failed', 'shelf', {'reason': 'no way'})] * 2
-    assert node.active is None and node.queue == []
+    assert [(state, part) for state, part, _ in node.published] == [
+        ('queued', 'shelf'), ('queued', 'shelf'), ('failed', 'shelf'), ('failed', 'shelf')
+    ]
+    assert node.published[-1][2]['reason'] == 'no way'
+    assert node.active is None and node.state.requests == () and node.state.moving is None
 
 
 def test_a_bug_in_planning_is_not_caught(stub_node):
     node = stub_node(ZeroDivisionError('a bug'))
-    node.queue = [('shelf', 'request')]
+    node.on_request(String(data='shelf'))
     with pytest.raises(ZeroDivisionError, match='a bug'):
         node.tick()
+
+
+def test_requests_beyond_max_requests_are_refused_with_a_failed_status(stub_node):
+    node = stub_node(PlanningError('unused'), max_requests=2)
+    for _ in range(3):
+        node.on_request(String(data='shelf'))
+    assert [state for state, _, _ in node.published] == ['queued', 'queued', 'failed']
+    assert 'full (2 waiting)' in node.published[-1][2]['reason']
+    assert node.state.requests == ('shelf', 'shelf')
+
+
+def test_cancel_drops_waiting_requests_of_a_part_or_all(stub_node):
+    node = stub_node(PlanningError('unused'))
+    for part in ('shelf', 'long_column', 'shelf'):
+        node.on_request(String(data=part))
+    node.published.clear()
+    node.on_cancel(String(data='shelf'))
+    assert node.published == [('cancelled', 'shelf', {'destination': 'handover'})] * 2
+    node.on_cancel(String(data=''))
+    assert node.published[-1][:2] == ('cancelled', 'long_column')
+    assert node.state.requests == ()
+
+
+def test_long_or_unknown_requests_are_refused_and_echoed_short(stub_node):
+    node = stub_node(PlanningError('unused'))
+    node.on_request(String(data='x' * 1_000_000))
+    state, part, values = node.published[-1]
+    assert state == 'failed' and len(part) == 1_000_000  # the status publisher shortens it
+    assert len(values['reason']) < 200 and '(1000000 characters)' in values['reason']
+    assert node.state.requests == ()
+
+
+def test_the_persons_secondary_actions_update_the_tray_and_bad_ones_are_ignored(stub_node):
+    node = stub_node(PlanningError('unused'))
+    for text in ('unicorn', 'NOOP', '', 'x' * 10_000):
+        node.on_secondary(String(data=text))
+    assert node.published == [] and node.state.got == ()
+    node.on_secondary(String(data='sf3'))  # a token of the task: a shelf, from storage
+    assert node.published == [('taken', 'shelf', {'destination': 'storage'})]
+    node.on_secondary(String(data='long_column'))  # a part type
+    assert node.state.got == ('shelf', 'long_column')
+
+
+def test_the_status_shortens_what_it_echoes(stub_node):
+    node = stub_node(PlanningError('unused'))
+    sent = []
+    node.status_publisher.publish = sent.append
+    FetchPlannerNode.publish_status(node, 'failed', 'y' * 100_000, reason='r')
+    values = {kv.key: kv.value for kv in sent[0].values}
+    assert len(values['part']) < 120 and values['tray'] == 'tray_1=,tray_2=,tray_3='
 
 
 @pytest.mark.parametrize(
