@@ -196,10 +196,10 @@ class Session:
                     self.segments.append(Segment('person', now, how[1], 'wait', part))
                     start = how[1]
                     taken += 1
+                self._event(start)
                 kind = 'fetch' if how[0] == 'self' else 'take'
                 now = start + (self.timing.fetch if kind == 'fetch' else self.timing.take)
                 self.segments.append(Segment('person', start, now, kind, part))
-                self._event(now)
             self.segments.append(Segment('person', now, now + self.timing.connect, 'connect',
                                          primary))
             now += self.timing.connect
@@ -263,7 +263,7 @@ class Session:
         self.predictions = [Predicted(self._parts(p.step), p.confidence) for p in steps]
 
     def _event(self, now):
-        """A person's event at ``now`` changed the state: the free arm may start a fetch."""
+        """The person changed the state at ``now``: the free arm may start a fetch then."""
         self.clock = now
         self._run_arm(now)
 
