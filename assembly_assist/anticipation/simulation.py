@@ -31,12 +31,14 @@ The arm
   next H steps (``predict_steps(history, H, rng)`` of the method's predictor, each step mapped to
   part types). A fetch from ``place`` (home, or where the previous fetch put its part down)
   takes the part type's next storage slot in turn and lasts what ``FetchTimes.fetch`` says; its
-  part is down at the release time, the arm free at the duration.
+  part is down at the release time, the arm free at the duration. The person's own fetches
+  take nothing from the arm's storage (refilled, as the workcell file assumes).
 
 Methods: those of ``interfaces.METHODS`` (the trained predictors), ``none`` (no robot: the
 person fetches everything), ``reactive`` (no predictions: the arm only fetches what is asked
 for, rule 3) and ``oracle`` (the person's true next H steps, probability 1, each part of a step
-as often as it is fetched in it).
+as often as it is fetched in it). The oracle is perfect prediction through the same scheduler,
+not an optimal schedule: it too stages parts that land after the person fetched them.
 
 Measured per session: ``task_time`` (the end of the last connection), ``idle_time`` (the time
 the person waited for the arm), ``ready_share`` (the share of the parts they needed that were at
