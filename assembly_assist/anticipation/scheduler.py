@@ -4,7 +4,8 @@ Plain Python, shared by the fetch planner node and the simulation (``simulation`
 state is a ``StagingState`` (frozen); every function takes one and returns a new one, so the
 caller holds the only copy. The caller reports what happens (a fetch started, released, done or
 failed; a request; a part taken from the tray or the handover; a part the person fetched
-themselves; a primary action done) and asks ``next_fetch`` whenever the arm is free.
+themselves; a primary action done) and asks ``next_fetch`` whenever the arm is free. A caller
+that only learns when a fetch is over (a fetch status ``done``) reports ``release`` then ``done``.
 
 The rules (issue 9, "Stage parts before they are needed"):
 

@@ -190,3 +190,27 @@ def test_bad_inputs_are_clear_errors():
         simulate(TASK, DEMOS[:1], ['none'], times, TIMING, progress=False)
     with pytest.raises(SimulationError, match="unknown user 'nobody'"):
         simulate(TASK, DEMOS, ['none'], times, TIMING, timeline_user='nobody', progress=False)
+
+
+class RecordingTimes(ConstantFetchTimes):
+    """Constant fetch times that record every fetch asked for; two storage slots per part."""
+
+    def __init__(self, seconds):
+        super().__init__(seconds, 3)
+        self.calls = []
+
+    def storage_slots(self, part):
+        return 2
+
+    def fetch(self, place, part, slot, destination):
+        self.calls.append((place, part, slot, destination))
+        return super().fetch(place, part, slot, destination)
+
+
+def test_each_fetch_starts_where_the_previous_one_ended_and_storage_slots_go_in_turn():
+    times = RecordingTimes(0.0)
+    performance = performance_of('fa p1 fa2 p2 fa p3'.split(), TASK, {})
+    Session(TASK, performance, OraclePredictor(performance), times, TIMING, 1,
+            random.Random(0)).run()
+    assert times.calls == [('home', 'a', 0, 'tray_1'), ('tray_1', 'a', 1, 'tray_1'),
+                           ('tray_1', 'a', 0, 'tray_1')]
