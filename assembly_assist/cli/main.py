@@ -146,7 +146,7 @@ def build_parser():
     p.add_argument('bags', nargs='+', metavar='BAG', help='bag directory or MCAP file')
 
     p = sub.add_parser('bench', help='benchmarks that print numbers')
-    p.add_argument('target', choices=['engine', 'ros', 'planner'])
+    p.add_argument('target', choices=list(BENCHES))
     p.add_argument('--sizes', type=lambda s: [int(x) for x in _csv_list(s)],
                    default=[23, 1000, 10000], help='engine: numbers of demonstrations')
     p.add_argument('--count', type=int, default=1000, help='ros: primary actions to time')
@@ -169,6 +169,7 @@ BENCHES = {
     'engine': 'assembly_assist.bench.engine:run',
     'ros': 'assembly_assist.bench.ros:run',
     'planner': 'assembly_assist.bench.planner:run',
+    'simulate': 'assembly_assist.bench.simulation:run',
 }
 
 
