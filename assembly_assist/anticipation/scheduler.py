@@ -33,12 +33,20 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 HANDOVER = 'handover'
 
 
 class SchedulerError(ValueError):
     """An event that does not fit the state (no such part on the tray, no fetch in motion...)."""
+
+
+class Predicted(NamedTuple):
+    """A predicted step as the scheduler reads it: part types (None: complete), probability."""
+
+    step: tuple | None
+    confidence: float
 
 
 @dataclass(frozen=True)

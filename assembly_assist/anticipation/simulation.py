@@ -66,7 +66,7 @@ from assembly_assist.anticipation.methods import (
     ORACLE,
     SIMULATION_METHODS,
 )
-from assembly_assist.anticipation.scheduler import HANDOVER, StagingState
+from assembly_assist.anticipation.scheduler import HANDOVER, Predicted, StagingState
 from assembly_assist.interfaces import METHODS
 from assembly_assist.method.demonstration import DemoError
 from assembly_assist.method.index import build_index
@@ -79,13 +79,6 @@ MEASURES = ('task_time', 'idle_time', 'ready_share', 'wasted')
 
 class SimulationError(ValueError):
     """Inputs the simulation cannot run on (unknown method, bad horizon, too few users)."""
-
-
-class Predicted(NamedTuple):
-    """A predicted step as the scheduler reads it: part types (None: complete), probability."""
-
-    step: tuple | None
-    confidence: float
 
 
 @dataclass(frozen=True)

@@ -29,8 +29,12 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import MarkerArray
 
 from assembly_assist.anticipation import scheduler
-from assembly_assist.anticipation.scheduler import HANDOVER, SchedulerError, StagingState
-from assembly_assist.anticipation.simulation import Predicted
+from assembly_assist.anticipation.scheduler import (
+    HANDOVER,
+    Predicted,
+    SchedulerError,
+    StagingState,
+)
 from assembly_assist.interfaces import FETCH_TOPICS, QOS, TOPICS, StepTextError, parse_steps
 from assembly_assist.io.resources import ARM_URDF, bundled_path, task_path
 from assembly_assist.io.task_file import load_task

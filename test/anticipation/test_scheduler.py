@@ -5,11 +5,11 @@ from assembly_assist.anticipation import scheduler
 from assembly_assist.anticipation.scheduler import (
     HANDOVER,
     Fetch,
+    Predicted,
     SchedulerError,
     StagingState,
     next_fetch,
 )
-from assembly_assist.anticipation.simulation import Predicted
 
 TRAY = ('tray_1', 'tray_2', 'tray_3')
 
