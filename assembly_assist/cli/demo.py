@@ -3,7 +3,11 @@
 1. Train on the bundled shelf-game demonstrations, leaving out the user of the bundled session.
 2. Start ``assist_bringup --sim-arm`` with that model (recording into the work folder).
 3. Replay the bundled session bag (that user's real actions) into the live topics.
-4. Print each prediction next to what the person actually did, then the accuracy.
+4. Print each prediction next to what the person actually did, and what the arm does meanwhile
+   (the fetch scheduler staging predicted parts on the tray, the person taking them), then the
+   accuracy.
+5. Print the time the assistance saves in the leave-one-user-out simulation of both bundled
+   tasks with the real planner's fetch times (``assembly_assist simulate``).
 
 The bundled session, data/sessions/shelf_game_13433/, is user 13433's demonstration as infer_node
 records it (data/sessions/README.md).
@@ -20,6 +24,8 @@ from assembly_assist.interfaces import FETCH_TOPICS, QOS, TOPICS, format_step
 from assembly_assist.io.bags import CUSTOM, bag_custom_data
 from assembly_assist.io.demonstrations import load_demonstrations
 from assembly_assist.io.resources import (
+    BOOKCASE_DEMOS,
+    BOOKCASE_TASK,
     SHELF_GAME_DEMOS,
     SHELF_GAME_SESSION,
     SHELF_GAME_TASK,
@@ -98,7 +104,27 @@ def run(args):
         f'(accuracy {hits / len(actual):.2f}); bringup exited with code {code}; '
         f'session recorded in {work / "recordings"}'
     )
-    return 0 if code == 0 and len(predictions) >= len(actual) else 1
+    simulated = _simulation_tables(work)
+    return 0 if code == 0 and len(predictions) >= len(actual) and simulated else 1
+
+
+SIMULATED_TASKS = ((SHELF_GAME_TASK, SHELF_GAME_DEMOS), (BOOKCASE_TASK, BOOKCASE_DEMOS))
+
+
+def _simulation_tables(work) -> bool:
+    """Print the simulated time saved on both bundled tasks (real planner); True if both ran."""
+    from assembly_assist.cli.main import main as cli
+
+    ok = True
+    for task, demos in SIMULATED_TASKS:
+        name = Path(task).stem
+        print(f'demo: simulated assisted sessions, {name} (leave-one-user-out, real planner '
+              'fetch times):', flush=True)
+        code = cli(['simulate', '--task', str(bundled_path(task)), '--demos',
+                    str(bundled_path(demos)), '--methods', DEMO_METHODS, '--no-progress',
+                    '--out', str(work / f'simulate_{name}.json')])
+        ok = ok and code == 0
+    return ok
 
 
 def _replay(bag, rate, actual, primaries, bringup):
@@ -137,10 +163,8 @@ def _replay(bag, rate, actual, primaries, bringup):
     def on_fetch(msg):
         fetches.append(msg)
         values = {kv.key: kv.value for kv in msg.values}
-        detail = values.get('reason') or (
-            f'{float(values["duration"]):.1f} s' if values.get('duration') else ''
-        )
-        print(f'       arm: {msg.message} {values.get("part", "")} {detail}'.rstrip(), flush=True)
+        if msg.message in SHOWN:
+            print(f'       {fetch_line(msg.message, values)}', flush=True)
 
     node.create_subscription(DiagnosticStatus, FETCH_TOPICS['fetch_status_topic'], on_fetch,
                              subscriber_qos(QOS['fetch_status_topic']))
@@ -158,16 +182,33 @@ def _replay(bag, rate, actual, primaries, bringup):
         print(f'demo: replaying {bag} at rate {rate:g}')
         play(node, load_bags(bag), rate)
         _wait(lambda: len(predictions) > len(actual), 10)
-        print(
-            f'demo: the fetch planner sent {len(fetches)} status messages (a fetch takes '
-            'about 25 s at the default limits; the rest stay queued)'
-        )
+        staged = sum(m.message == 'released' for m in fetches)
+        taken = sum(m.message == 'taken' and {kv.key: kv.value for kv in m.values}.get(
+            'destination') in ('tray', 'handover') for m in fetches)
+        print(f'demo: the arm put {staged} parts ready; the person took {taken} of them '
+              '(the replay keeps the recorded pace, so the person does not wait for the arm)')
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
         spinner.join(5)
     return predictions
+
+
+SHOWN = ('executing', 'released', 'taken', 'failed')
+DEMO_METHODS = 'none,reactive,two-stage,oracle'
+
+
+def fetch_line(state, values) -> str:
+    """One line of what the arm (or the person, for ``taken``) did, from a fetch status."""
+    part, place = values.get('part', ''), values.get('destination', '')
+    if state == 'executing':
+        return f'arm: fetching {part} to {place} ({float(values["duration"]):.1f} s)'
+    if state == 'released':
+        return f'arm: {part} is ready at {place} (tray: {values.get("tray", "")})'
+    if state == 'taken':
+        return f'person took {part} from {place}'
+    return f'arm: {state} {part}: {values.get("reason", "")}'
 
 
 def _wait(condition, timeout):

@@ -15,6 +15,7 @@ SHELF_GAME_DEMOS = 'data/shelf_game/shelf_game_demonstrations.csv'
 SHELF_GAME_SESSION = 'data/sessions/shelf_game_13433'
 SHELF_GAME_MODEL = 'models/shelf_game.json'
 BOOKCASE_TASK = 'config/tasks/bookcase.yaml'
+BOOKCASE_DEMOS = 'data/bookcase/bookcase_users.csv'
 WORKCELL = 'config/workcell.yaml'
 ARM_URDF = 'models/j2n6s300.urdf'
 
