@@ -1,0 +1,685 @@
+"""Collision checks of a fetch with FCL: the arm's links, the carried part, the workcell's boxes.
+
+The arm's shapes are the `<collision>` cylinders and spheres of the URDF, placed by our own
+forward kinematics of its joint tree (the fingers at FINGER_ANGLE); the obstacles are the
+workcell's boxes; the carried part is its bounding box, held by the tool from the 'grasp' to
+the 'release' waypoint as it stood in its slot. Every checked pair keeps ``safety.clearance``.
+
+Not every sample is checked. Between two checked samples a and b, no point of a shape moves
+farther than its *sweep bound*, sum_j V_j R_j: V_j is joint j's travel from a to b (the summed
+|dq_j| of the samples between), R_j the farthest the shape reaches from joint j's axis (bounded
+by the joint offsets along the chain plus the shape's bounding radius). So a pair whose distance
+at a exceeds the clearance plus the two shapes' bounds is clear on [a, b]; otherwise the interval
+is halved at a newly checked sample, down to neighbouring samples. The result is exact at every
+sample: no collision is missed and no pair is reported that keeps the clearance at every sample.
+A bounding-sphere distance (a lower bound, in numpy) spares FCL the clearly distant pairs.
+
+Allowed contacts (never checked):
+- links on either side of a joint, and the pairs Kinova's MoveIt configuration of the j2n6s300
+  disables (kinova-ros j2n6s300_moveit_config/config/j2n6s300.srdf: adjacent or never in
+  collision): of the arm's own pairs only SELF_PAIRS are checked;
+- shapes that no arm joint moves (the base on the table it is mounted on) against obstacles, and
+  the fingers among themselves (fixed here);
+- the carried part against the hand and the fingers holding it;
+- the carried part against its supports, the obstacles within the clearance of it at the grasp
+  (it stands on or in them) from the grasp to the next waypoint (the lift), and those within the
+  clearance of it at the release from the waypoint before the release to the release (a part put
+  down), as MoveIt Task Constructor allows the object and its support surface during the lift.
+Plain Python: no ROS imports here.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ElementTree
+from dataclasses import dataclass
+from pathlib import Path
+
+import fcl
+import numpy as np
+
+from assembly_assist.io.resources import ARM_URDF, bundled_path
+from assembly_assist.planner import kinematics
+from assembly_assist.planner.fetch_planner import FetchTrajectory, PlanningError
+from assembly_assist.planner.kinematics import JOINT_NAMES, TOOL_LINK, Arm
+from assembly_assist.planner.workcell import PartType, Workcell, WorkcellError
+
+#: Finger joint angle of the collision model (rad): 0 is open in kinova-ros.
+FINGER_ANGLE = 0.0
+#: Samples between checked samples before any halving (0.5 s at 100 Hz).
+STEP = 50
+#: Pieces an unsettled interval is cut into (halved).
+PARTS = 2
+#: Points along a shape's spine for the lower bound of its distance to an obstacle box.
+SPINE_POINTS = 9
+#: Links the carried part is never checked against: they hold it.
+HOLDING_LINKS = ('j2n6s300_link_6', 'j2n6s300_end_effector') + tuple(
+    f'j2n6s300_link_finger{tip}_{i}' for tip in ('', '_tip') for i in (1, 2, 3)
+)
+#: Link pairs of the arm that are checked against each other: those the kinova-ros SRDF of the
+#: j2n6s300 leaves enabled (upper arm against wrist, hand and fingers).
+SELF_PAIRS = tuple(
+    (f'j2n6s300_{a}', f'j2n6s300_{b}')
+    for a, others in (
+        ('link_base', ('link_4', 'link_5', 'link_6')),
+        ('link_1', ('link_5', 'link_6')),
+        ('link_2', ('link_5', 'link_6')),
+    )
+    for b in others + tuple(f'link_finger{tip}_{i}' for tip in ('', '_tip') for i in (1, 2, 3))
+)
+
+
+class CollisionError(PlanningError):
+    """A trajectory brings a link, or the carried part, within the clearance of something.
+
+    ``body`` is the link name or 'carried <part>', ``obstacle`` the obstacle's (or link's) name,
+    ``time`` the sample's time (s) and ``distance`` the distance there (m, <= 0: touching).
+    """
+
+    def __init__(self, body: str, obstacle: str, time: float, distance: float, clearance: float):
+        self.body, self.obstacle, self.time, self.distance = body, obstacle, time, distance
+        what = 'touches' if distance <= 0.0 else f'comes within {distance * 1e3:.1f} mm of'
+        super().__init__(
+            f'collision: {body} {what} {obstacle} at t = {time:.2f} s '
+            f'(clearance {clearance * 1e3:.0f} mm)'
+        )
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A primitive: 'box' (size x, y, z), 'cylinder' (radius, length along z) or 'sphere'.
+
+    ``origin`` places its centre in its frame (link, tool or base frame; 4x4).
+    """
+
+    name: str
+    kind: str
+    dimensions: tuple
+    origin: np.ndarray
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius of the smallest ball about the centre that holds the shape (m)."""
+        if self.kind == 'sphere':
+            return self.dimensions[0]
+        if self.kind == 'cylinder':
+            return math.hypot(self.dimensions[0], self.dimensions[1] / 2.0)
+        return 0.5 * math.sqrt(sum(d * d for d in self.dimensions))
+
+    def geometry(self):
+        """The FCL geometry of the shape."""
+        if self.kind == 'sphere':
+            return fcl.Sphere(*self.dimensions)
+        if self.kind == 'cylinder':
+            return fcl.Cylinder(*self.dimensions)
+        return fcl.Box(*self.dimensions)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A URDF joint: 'fixed' or movable about axis (unit, child frame), origin (4x4) in parent."""
+
+    name: str
+    kind: str
+    parent: str
+    child: str
+    origin: np.ndarray
+    axis: np.ndarray
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """The URDF's joint tree (joints in order from the root) and collision shapes per link."""
+
+    root: str
+    joints: tuple
+    shapes: tuple  # (link name, Shape) pairs
+
+    def link_poses(self, q) -> dict:
+        """Poses (M, 4, 4) in the base frame of every link for arm joints q (M, 6)."""
+        q = np.asarray(q, dtype=np.float64)
+        poses = {self.root: np.broadcast_to(np.eye(4), (len(q), 4, 4))}
+        arm_index = {name: i for i, name in enumerate(JOINT_NAMES)}
+        for joint in self.joints:
+            frame = poses[joint.parent] @ joint.origin
+            if joint.kind != 'fixed':
+                angle = q[:, arm_index[joint.name]] if joint.name in arm_index else FINGER_ANGLE
+                frame = frame @ _turn(joint.axis, np.broadcast_to(angle, len(q)))
+            poses[joint.child] = frame
+        return poses
+
+    def chain_to(self, link: str) -> list:
+        """The joints from the root down to link, in order."""
+        by_child = {joint.child: joint for joint in self.joints}
+        path = []
+        while link in by_child:
+            path.append(by_child[link])
+            link = by_child[link].parent
+        return path[::-1]
+
+    def reach(self, link: str, extent: float) -> np.ndarray:
+        """Bound (6,) on the distance from each arm joint's axis of points of link.
+
+        extent: how far those points are from the link frame's origin at most. The bound for
+        joint j sums the joint offsets from j's frame down to link, plus extent; 0 for joints
+        that do not move link.
+        """
+        bound = np.zeros(len(JOINT_NAMES))
+        path = self.chain_to(link)
+        for i, joint in enumerate(path):
+            if joint.name in JOINT_NAMES:
+                below = sum(float(np.linalg.norm(j.origin[:3, 3])) for j in path[i + 1 :])
+                bound[JOINT_NAMES.index(joint.name)] = below + extent
+        return bound
+
+
+def load_arm_model(urdf: str | Path) -> ArmModel:
+    """Joint tree and collision shapes of a URDF; KinematicsError if unreadable or malformed."""
+    path = Path(urdf)
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (OSError, ElementTree.ParseError) as exc:
+        raise kinematics.KinematicsError(f'cannot read URDF {path}: {exc}') from None
+    try:
+        joints = [_joint(element) for element in root.iter('joint')]
+        shapes = tuple(
+            (link.get('name'), _shape(f'{link.get("name")}[{i}]', element))
+            for link in root.iter('link')
+            for i, element in enumerate(link.iter('collision'))
+        )
+    except (KeyError, ValueError) as exc:
+        raise kinematics.KinematicsError(f'URDF {path}: {exc}') from None
+    children = {joint.child for joint in joints}
+    roots = [link.get('name') for link in root.iter('link') if link.get('name') not in children]
+    if len(roots) != 1:
+        raise kinematics.KinematicsError(f'URDF {path}: expected one root link, found {roots}')
+    ordered, known = [], {roots[0]}
+    while len(ordered) < len(joints):
+        ready = [j for j in joints if j.parent in known and j.child not in known]
+        if not ready:
+            raise kinematics.KinematicsError(f'URDF {path}: joints do not form a tree')
+        ordered += ready
+        known |= {j.child for j in ready}
+    missing = set(JOINT_NAMES) - {j.name for j in ordered}
+    if missing:
+        raise kinematics.KinematicsError(f'URDF {path}: no joints {sorted(missing)}')
+    return ArmModel(root=roots[0], joints=tuple(ordered), shapes=shapes)
+
+
+def _origin(element) -> np.ndarray:
+    """4x4 pose of a URDF <origin> element (identity when absent)."""
+    if element is None:
+        return np.eye(4)
+    xyz = [float(v) for v in element.get('xyz', '0 0 0').split()]
+    rpy = [float(v) for v in element.get('rpy', '0 0 0').split()]
+    return kinematics.pose(xyz, rpy)
+
+
+def _joint(element) -> Joint:
+    """A Joint from its URDF element."""
+    axis = element.find('axis')
+    direction = np.array(
+        [float(v) for v in (axis.get('xyz') if axis is not None else '1 0 0').split()]
+    )
+    return Joint(
+        name=element.attrib['name'],
+        kind=element.attrib['type'],
+        parent=element.find('parent').attrib['link'],
+        child=element.find('child').attrib['link'],
+        origin=_origin(element.find('origin')),
+        axis=direction / np.linalg.norm(direction),
+    )
+
+
+def _shape(name: str, element) -> Shape:
+    """A Shape from a URDF <collision> element (cylinder, sphere or box)."""
+    geometry = element.find('geometry')
+    for kind, keys in (('cylinder', ('radius', 'length')), ('sphere', ('radius',))):
+        found = geometry.find(kind)
+        if found is not None:
+            return Shape(
+                name,
+                kind,
+                tuple(float(found.attrib[k]) for k in keys),
+                _origin(element.find('origin')),
+            )
+    box = geometry.find('box')
+    if box is None:
+        raise ValueError(f'collision {name}: only cylinder, sphere and box are supported')
+    size = tuple(float(v) for v in box.attrib['size'].split())
+    return Shape(name, 'box', size, _origin(element.find('origin')))
+
+
+@dataclass(frozen=True)
+class _Body:
+    """A shape to check: its label, the link it rides on (None: fixed in the base frame), reach."""
+
+    label: str
+    shape: Shape
+    link: str | None
+    reach: np.ndarray
+
+
+@dataclass(frozen=True)
+class CheckStats:
+    """What one check did: samples placed by FK, pairs bounded by spines, FCL distance queries."""
+
+    samples: int
+    bounded: int
+    distance_queries: int
+
+
+class CollisionChecker:
+    """Checks fetch trajectories of one task against a workcell's obstacles and the arm itself.
+
+    Built once per planner; calling it with a FetchTrajectory raises CollisionError naming the
+    earliest sample found where a pair comes within its clearance, else returns None (the
+    signature of a FetchPlanner check). urdf: the arm's URDF (None: the bundled one), whose tool
+    link must agree with ``arm``'s chain.
+    """
+
+    def __init__(
+        self, arm: Arm, workcell: Workcell, task: str | None = None, urdf: str | None = None
+    ):
+        """Collision model of the arm in urdf, the workcell's obstacles and the task's parts."""
+        self.task = task or workcell.default_task
+        if self.task not in workcell.tasks:
+            raise WorkcellError(f"unknown task '{self.task}' (workcell {workcell.path})")
+        self.parts = workcell.tasks[self.task]
+        self.clearance = workcell.safety.clearance
+        self.model = load_arm_model(urdf or bundled_path(ARM_URDF))
+        home = np.asarray(workcell.home)[None]
+        if not np.allclose(
+            self.model.link_poses(home)[TOOL_LINK][0], kinematics.forward(arm, home)[0], atol=1e-6
+        ):
+            raise kinematics.KinematicsError(
+                f'the collision URDF {urdf} does not place {TOOL_LINK} as the arm does'
+            )
+        self.axes = [next(j for j in self.model.joints if j.name == n) for n in JOINT_NAMES]
+        self.bodies = [self._body(link, link, shape) for link, shape in self.model.shapes]
+        self.obstacles = [
+            _Body(
+                o.name,
+                Shape(o.name, 'box', tuple(o.size), _translation(o.centre)),
+                None,
+                np.zeros(len(JOINT_NAMES)),
+            )
+            for o in workcell.safety.obstacles
+        ]
+        self.objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.bodies]
+        self.obstacle_objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.obstacles]
+        wanted = {frozenset(pair) for pair in SELF_PAIRS}
+        self.self_pairs = [
+            (i, k)
+            for i in range(len(self.bodies))
+            for k in range(i + 1, len(self.bodies))
+            if frozenset((self.bodies[i].link, self.bodies[k].link)) in wanted
+        ]
+
+    def _body(self, label: str, link: str, shape: Shape) -> _Body:
+        """A body riding on link, with its reach from every arm joint's axis."""
+        extent = float(np.linalg.norm(shape.origin[:3, 3])) + shape.bounding_radius
+        return _Body(label, shape, link, self.model.reach(link, extent))
+
+    def __call__(self, trajectory: FetchTrajectory) -> None:
+        """Raise CollisionError if the fetch comes within the clearance of anything."""
+        self.check(trajectory)
+
+    def scene(self, trajectory: FetchTrajectory) -> tuple:
+        """Bodies, their FCL objects, and the checked pairs of a fetch.
+
+        A pair is (body, other body, other is an obstacle, segments), each segment an inclusive
+        sample range with the clearance kept on it (the allowed contacts of the module docstring).
+        """
+        q = np.asarray(trajectory.positions, dtype=np.float64)
+        last = len(q) - 1
+        order = sorted(trajectory.waypoints, key=lambda w: w.index)
+        names = [w.name for w in order]
+        for needed in ('grasp', 'release'):
+            if needed not in names:
+                raise PlanningError(f'fetch of {trajectory.part}: no {needed} waypoint')
+        g, r = names.index('grasp'), names.index('release')
+        if r <= g:
+            raise PlanningError(f'fetch of {trajectory.part}: release before grasp')
+        marks = [0] + [w.index for w in order] + [last]
+        grasp, release = order[g].index, order[r].index
+        reaching, lifted = marks[g], marks[g + 2]  # the waypoints before and after the grasp
+        lowering, leaving = marks[r], marks[r + 2]  # and the release
+        carried = self._part_body(trajectory, q[grasp])
+        bodies = self.bodies + [carried] + self.obstacles
+        objects = (
+            self.objects + [fcl.CollisionObject(carried.shape.geometry())] + self.obstacle_objects
+        )
+        part, first = len(self.bodies), len(self.bodies) + 1
+        held = self._poses(bodies, q[[grasp, release]])
+        c = self.clearance
+        pairs = []
+        for k in range(first, len(bodies)):
+            picked, placed = (self._distance(objects, part, k, pose) <= c for pose in held)
+            loose, firm = [], []  # part exempt; gripper at zero clearance
+            if picked:
+                loose.append((grasp, lifted, None))
+                firm.append((reaching, lifted, 0.0))
+            if placed:
+                loose.append((lowering, release, None))
+                firm.append((lowering, leaving, 0.0))
+            pairs.append((part, k, True, _segments(grasp, release, loose, c)))
+            for i, body in enumerate(self.bodies):
+                if body.reach.any():  # the base does not move: it is mounted on the table
+                    gripper = firm if body.link in HOLDING_LINKS else []
+                    pairs.append((i, k, True, _segments(0, last, gripper, c)))
+        pairs += [(i, k, False, [(0, last, c)]) for i, k in self.self_pairs]
+        pairs += [
+            (part, i, False, [(grasp, release, c)])
+            for i, body in enumerate(self.bodies)
+            if body.link not in HOLDING_LINKS
+        ]
+        return bodies, objects, pairs
+
+    def check(self, trajectory: FetchTrajectory) -> CheckStats:
+        """Check a fetch; raise CollisionError, or return what the check did."""
+        bodies, objects, pairs = self.scene(trajectory)
+        q = np.asarray(trajectory.positions, dtype=np.float64)
+        marks = {w.index for w in trajectory.waypoints}
+        grid = np.array(sorted(set(range(0, len(q), STEP)) | marks | {len(q) - 1}))
+        return self._search(bodies, objects, pairs, q, grid, trajectory.times)
+
+    def _part_body(self, trajectory: FetchTrajectory, at_grasp: np.ndarray) -> _Body:
+        """The carried part's box in the tool frame, as it stood in its slot at the grasp."""
+        spec: PartType = self.parts.get(trajectory.part)
+        if spec is None:
+            raise PlanningError(f"unknown part '{trajectory.part}' for task {self.task}")
+        slot = next((s for s in spec.slots if s.name == trajectory.slot), None)
+        if slot is None:
+            raise PlanningError(f"part '{spec.name}' has no slot '{trajectory.slot}'")
+        in_slot = kinematics.pose(
+            slot.position + np.array([0.0, 0.0, spec.size[2] / 2.0]), [0.0, 0.0, slot.yaw]
+        )
+        tool = self.model.link_poses(at_grasp[None])[TOOL_LINK][0]
+        shape = Shape(
+            f'carried {spec.name}', 'box', tuple(spec.size), np.linalg.inv(tool) @ in_slot
+        )
+        return self._body(shape.name, TOOL_LINK, shape)
+
+    def _poses(self, bodies: list, q: np.ndarray, links: dict | None = None) -> np.ndarray:
+        """Poses (S, bodies, 4, 4) in the base frame of every body at joints q (S, 6)."""
+        links = links or self.model.link_poses(q)
+        return np.stack(
+            [
+                (links[b.link] @ b.shape.origin)
+                if b.link
+                else np.broadcast_to(b.shape.origin, (len(q), 4, 4))
+                for b in bodies
+            ],
+            axis=1,
+        )
+
+    @staticmethod
+    def bounds(pose_a, pose_b, geometry, a, b, box) -> tuple:
+        """Lower and upper bounds (E,) on the distances of bodies a and b at poses (E, 4, 4).
+
+        Each body holds a segment (its spine) and lies within ``thickness`` of it. Against an
+        obstacle box the spine is sampled at SPINE_POINTS points: the nearest point's distance
+        to the box, less half the spacing and the thickness, is a lower bound, and without
+        those an upper bound. Between two bodies: the distance of their spines, less both
+        thicknesses (lower) or not (upper). geometry: body_geometry of the bodies; a, b (E,)
+        their indices, box (E,) whether b is an obstacle box.
+        """
+        _, spine, thickness, half = geometry
+        axis_a = np.einsum('eij,ej->ei', pose_a[:, :3, :3], spine[a])
+        centre_a, centre_b = pose_a[:, :3, 3], pose_b[:, :3, 3]
+        bound = np.empty(len(a))
+        k = np.flatnonzero(box)
+        along = np.linspace(-1.0, 1.0, SPINE_POINTS)[None, :, None]
+        points = centre_a[k, None] + along * axis_a[k, None]
+        outside = np.maximum(np.abs(points - centre_b[k, None]) - half[b[k], None], 0.0)
+        spacing = 2.0 * np.linalg.norm(axis_a[k], axis=-1) / (SPINE_POINTS - 1)
+        upper = np.empty(len(a))
+        upper[k] = np.sqrt(np.min(np.sum(outside * outside, axis=-1), axis=1))
+        bound[k] = upper[k] - spacing / 2.0
+        k = np.flatnonzero(~box)
+        axis_b = np.einsum('eij,ej->ei', pose_b[k, :3, :3], spine[b[k]])
+        upper[k] = _segment_distance(
+            centre_a[k] - axis_a[k], 2.0 * axis_a[k], centre_b[k] - axis_b, 2.0 * axis_b
+        )
+        bound[k] = upper[k] - thickness[b[k]]
+        return bound - thickness[a], upper
+
+    @staticmethod
+    def _distance(objects: list, a: int, b: int, pose: np.ndarray) -> float:
+        """FCL distance (m; <= 0 when touching) of bodies a and b at poses (bodies, 4, 4)."""
+        for i in (a, b):
+            objects[i].setTransform(fcl.Transform(pose[i, :3, :3], pose[i, :3, 3]))
+        return fcl.distance(objects[a], objects[b])
+
+    def sweep_bounds(self, bodies: list, q: np.ndarray, start, end) -> np.ndarray:
+        """Bound (E, bodies) on how far any point of each body moves from sample start to end.
+
+        The bound used between checked samples (see _sweep), for intervals start..end (E,) of
+        the joint samples q (N, 6).
+        """
+        start, end = np.asarray(start), np.asarray(end)
+        links = self.model.link_poses(q[start])
+        near = self.axis_distances(links, self._poses(bodies, q[start], links)[:, :, :3, 3])
+        moved = (_travel(q)[end] - _travel(q)[start])[:, None, :]
+        fixed = np.array([b.reach for b in bodies])[None]
+        radius = np.array([b.shape.bounding_radius for b in bodies])[None, :, None]
+        return np.sum(_sweep(moved, fixed, near, radius), axis=-1)
+
+    def axis_distances(self, links: dict, centres: np.ndarray) -> np.ndarray:
+        """Distances (S, bodies, 6) of body centres (S, bodies, 3) from each arm joint's axis."""
+        out = np.empty(centres.shape[:2] + (len(self.axes),))
+        for j, joint in enumerate(self.axes):
+            frame = links[joint.child]
+            origin, direction = frame[:, None, :3, 3], (frame[:, :3, :3] @ joint.axis)[:, None]
+            offset = centres - origin
+            along = np.sum(offset * direction, axis=-1, keepdims=True)
+            out[..., j] = np.linalg.norm(offset - along * direction, axis=-1)
+        return out
+
+    def _search(self, bodies, objects, pairs, q, grid, times) -> CheckStats:
+        """Check the pairs on their segments by intervals of the grid, halved where needed."""
+        first = np.array([pair[0] for pair in pairs])
+        second = np.array([pair[1] for pair in pairs])
+        box = np.array([pair[2] for pair in pairs])
+        by_segment = {}
+        for p, pair in enumerate(pairs):
+            for segment in pair[3]:
+                by_segment.setdefault(segment, []).append(p)
+        entries, keeps = [], []
+        for (lo, hi, clearance), members in by_segment.items():
+            nodes = np.concatenate([[lo], grid[(grid > lo) & (grid < hi)], [hi]])
+            starts, ends = np.append(nodes[:-1], hi), np.append(nodes[1:], hi)
+            entries.append(
+                np.stack(
+                    [
+                        np.repeat(members, len(starts)),
+                        np.tile(starts, len(members)),
+                        np.tile(ends, len(members)),
+                    ],
+                    axis=1,
+                )
+            )
+            keeps.append(np.full(len(entries[-1]), clearance))
+        pending, keep = np.concatenate(entries), np.concatenate(keeps)
+        # A joint that moves both bodies of a pair does not change their distance.
+        fixed = np.array([b.reach for b in bodies])
+        own = ~((fixed[first] > 0.0) & (fixed[second] > 0.0))
+        geometry = body_geometry(bodies)
+        radius, half = geometry[0], geometry[3]
+        poses = np.empty((len(q), len(bodies), 4, 4))
+        near = np.empty((len(q), len(bodies), len(self.axes)))
+        placed = np.zeros(len(q), dtype=bool)
+        travel = _travel(q)
+        known = np.full((len(pairs), len(q)), np.nan)  # FCL distances by pair and sample
+        found, bounded = [], 0
+        while len(pending):
+            p, start, end = pending.T
+            new = np.unique(start[~placed[start]])
+            if len(new):
+                links = self.model.link_poses(q[new])
+                poses[new] = self._poses(bodies, q[new], links)
+                near[new] = self.axis_distances(links, poses[new, :, :3, 3])
+                placed[new] = True
+            a, b = first[p], second[p]
+            moved = travel[end] - travel[start]
+            sweep = np.sum(
+                (
+                    _sweep(moved, fixed[a], near[start, a], radius[a, None])
+                    + _sweep(moved, fixed[b], near[start, b], radius[b, None])
+                )
+                * own[p],
+                axis=-1,
+            )
+            # Bounding balls first (cheap), then spines for the pairs the balls do not settle.
+            offset = poses[start, a, :3, 3] - poses[start, b, :3, 3]
+            outside = np.maximum(np.abs(offset) - half[b], 0.0)
+            bound = np.where(
+                box[p],
+                np.linalg.norm(outside, axis=1) - radius[a],
+                np.linalg.norm(offset, axis=1) - radius[a] - radius[b],
+            )
+            upper = np.full(len(p), np.inf)
+            close = np.flatnonzero(bound - sweep <= keep)
+            bound[close], upper[close] = self.bounds(
+                poses[start[close], a[close]],
+                poses[start[close], b[close]],
+                geometry,
+                a[close],
+                b[close],
+                box[p[close]],
+            )
+            bounded += len(close)
+            # FCL only where its distance can settle the interval: no closer than the bounds
+            # allow, and not to be halved anyway (the start is checked again in the first half).
+            long = end - start > 1
+            unsure = np.flatnonzero((bound - sweep <= keep) & ~(long & (upper - sweep <= keep)))
+            split = long & (bound - sweep <= keep) & (upper - sweep <= keep)
+            missing = unsure[np.isnan(known[p[unsure], start[unsure]])]
+            for pair, sample in set(zip(p[missing].tolist(), start[missing].tolist())):
+                known[pair, sample] = self._distance(
+                    objects, first[pair], second[pair], poses[sample]
+                )
+            distance = bound
+            distance[unsure] = known[p[unsure], start[unsure]]
+            hit = np.zeros(len(p), dtype=bool)
+            hit[unsure] = distance[unsure] <= keep[unsure]
+            found += [(start[e], a[e], b[e], distance[e], keep[e]) for e in np.flatnonzero(hit)]
+            halve = np.flatnonzero(split | (~hit & (distance - sweep <= keep) & long))
+            cuts = start[halve, None] + (
+                (end[halve] - start[halve])[:, None] * np.arange(PARTS + 1) // PARTS
+            )
+            pieces = np.stack(
+                [np.repeat(p[halve], PARTS), cuts[:, :-1].ravel(), cuts[:, 1:].ravel()], axis=1
+            )
+            nonempty = pieces[:, 2] > pieces[:, 1]
+            pending, keep = pieces[nonempty], np.repeat(keep[halve], PARTS)[nonempty]
+        if found:
+            sample, a, b, distance, clearance = min(found)
+            raise CollisionError(
+                bodies[a].label, bodies[b].label, float(times[sample]), distance, clearance
+            )
+        return CheckStats(int(placed.sum()), bounded, int(np.sum(~np.isnan(known))))
+
+
+def body_geometry(bodies: list) -> tuple:
+    """Bounding radii (B,), spines (B, 3), their thicknesses (B,), obstacle half sizes (B, 3)."""
+    spines = [_spine(b.shape) for b in bodies]
+    return (
+        np.array([b.shape.bounding_radius for b in bodies]),
+        np.array([s[0] for s in spines]),
+        np.array([s[1] for s in spines]),
+        np.array(
+            [np.array(b.shape.dimensions) / 2.0 if b.link is None else np.zeros(3) for b in bodies]
+        ),
+    )
+
+
+def _spine(shape: Shape) -> tuple:
+    """Half of a segment (3,) in the shape's frame, and a radius about it that holds the shape."""
+    if shape.kind == 'sphere':
+        return np.zeros(3), shape.dimensions[0]
+    if shape.kind == 'cylinder':
+        return np.array([0.0, 0.0, shape.dimensions[1] / 2.0]), shape.dimensions[0]
+    size = np.array(shape.dimensions)
+    longest = int(np.argmax(size))
+    return np.eye(3)[longest] * size[longest] / 2.0, 0.5 * float(
+        np.hypot(*np.delete(size, longest))
+    )
+
+
+def _segment_distance(p1, d1, p2, d2) -> np.ndarray:
+    """Distances (E,) between the segments p1 + s d1 and p2 + t d2, s and t in [0, 1].
+
+    Closest points as in Ericson, Real-Time Collision Detection (2005), section 5.1.9.
+    """
+    tiny = 1e-12
+    r = p1 - p2
+    a, e = np.sum(d1 * d1, axis=-1), np.sum(d2 * d2, axis=-1)
+    b, c, f = np.sum(d1 * d2, axis=-1), np.sum(d1 * r, axis=-1), np.sum(d2 * r, axis=-1)
+    denominator = a * e - b * b
+    s = np.where(
+        denominator > tiny, np.clip((b * f - c * e) / np.maximum(denominator, tiny), 0, 1), 0
+    )
+    t = (b * s + f) / np.maximum(e, tiny)
+    s = np.where(t < 0, np.clip(-c / np.maximum(a, tiny), 0, 1), s)
+    s = np.where(t > 1, np.clip((b - c) / np.maximum(a, tiny), 0, 1), s)
+    t = np.clip(t, 0, 1)
+    return np.linalg.norm(r + s[:, None] * d1 - t[:, None] * d2, axis=-1)
+
+
+def _travel(q: np.ndarray) -> np.ndarray:
+    """Cumulative travel (N, 6) of each joint along the samples q (N, 6): summed |dq|."""
+    return np.vstack([np.zeros((1, q.shape[1])), np.cumsum(np.abs(np.diff(q, axis=0)), axis=0)])
+
+
+def _sweep(moved, fixed, axis_distance, radius) -> np.ndarray:
+    """Per joint (..., 6): bound on a body's displacement due to each joint over an interval.
+
+    moved: each joint's travel over the interval; fixed: the body's fixed reach from each
+    joint's axis (ArmModel.reach, 0 for joints not moving it); axis_distance: its centre's
+    distance from each axis at the interval's start; radius: its bounding radius. Joint j moves
+    a point by at most V_j times its distance from j's axis, which is at most the distance at the
+    start plus how far the joints after j (in chain order) move it: sum_{k>j} V_k fixed_k.
+    """
+    share = moved * fixed
+    later = np.cumsum(share[..., ::-1], axis=-1)[..., ::-1] - share
+    reach = np.where(fixed > 0.0, np.minimum(fixed, axis_distance + radius + later), 0.0)
+    return moved * reach
+
+
+def _segments(lo: int, hi: int, overrides: list, clearance: float) -> list:
+    """Inclusive sample ranges covering lo..hi, each with the clearance kept on it.
+
+    overrides (first, last, value) set the clearance on their range (None: not checked there);
+    where several apply, not checking wins, else the smallest value.
+    """
+    cuts = sorted({lo, hi} | {x for o in overrides for x in o[:2] if lo < x < hi})
+    out = []
+    for begin, end in zip(cuts[:-1], cuts[1:]) if len(cuts) > 1 else [(lo, hi)]:
+        values = [v for first, last, v in overrides if first <= begin and end <= last]
+        if None not in values:
+            out.append((begin, end, min(values, default=clearance)))
+    return out
+
+
+def _turn(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rotations (M, 4, 4) by angles (M,) about a unit axis (Rodrigues' formula)."""
+    cross = np.array(
+        [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
+    )
+    turn = np.zeros((len(angles), 4, 4))
+    turn[:, :3, :3] = (
+        np.eye(3)
+        + np.sin(angles)[:, None, None] * cross
+        + (1.0 - np.cos(angles))[:, None, None] * (cross @ cross)
+    )
+    turn[:, 3, 3] = 1.0
+    return turn
+
+
+def _translation(position) -> np.ndarray:
+    """4x4 pose translated by position, not turned."""
+    matrix = np.eye(4)
+    matrix[:3, 3] = position
+    return matrix
