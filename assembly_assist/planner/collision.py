@@ -624,7 +624,9 @@ def _segment_distance(p1, d1, p2, d2) -> np.ndarray:
     t = (b * s + f) / np.maximum(e, tiny)
     s = np.where(t < 0, np.clip(-c / np.maximum(a, tiny), 0, 1), s)
     s = np.where(t > 1, np.clip((b - c) / np.maximum(a, tiny), 0, 1), s)
-    t = np.clip(t, 0, 1)
+    point = e <= tiny  # the second segment is a point
+    s = np.where(point, np.clip(-c / np.maximum(a, tiny), 0, 1), s)
+    t = np.where(point, 0.0, np.clip(t, 0, 1))
     return np.linalg.norm(r + s[:, None] * d1 - t[:, None] * d2, axis=-1)
 
 

@@ -1,0 +1,302 @@
+"""Collision checks: the URDF's geometry and fingers, the bounds, and real fetches against FCL."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import xml.etree.ElementTree as ElementTree
+
+import numpy as np
+import pytest
+
+from assembly_assist.io.resources import ARM_URDF, bundled_path
+from assembly_assist.planner import collision, kinematics
+from assembly_assist.planner.collision import CollisionChecker, CollisionError
+from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
+from assembly_assist.planner.workcell import Obstacle
+
+URDF = str(bundled_path(ARM_URDF))
+
+
+@pytest.fixture(scope='module')
+def shelf_planner():
+    return FetchPlanner.from_files(task='shelf_game')
+
+
+@pytest.fixture(scope='module')
+def bookcase_planner():
+    return FetchPlanner.from_files(task='bookcase')
+
+
+@pytest.fixture(scope='module')
+def checker(shelf_planner):
+    return CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
+
+
+@pytest.fixture(scope='module')
+def fetch(shelf_planner):
+    return shelf_planner.plan('short_column', slot=0)
+
+
+def with_obstacles(workcell, obstacles):
+    safety = dataclasses.replace(workcell.safety, obstacles=tuple(obstacles))
+    return dataclasses.replace(workcell, safety=safety)
+
+
+def reference(checker, trajectory, labels=None):
+    """Brute force over every sample: (smallest distance - clearance, earliest colliding time).
+
+    FCL at every sample of every pair whose proven lower bound is within 5 cm of its clearance.
+    """
+    bodies, objects, pairs = checker.scene(trajectory)
+    poses = checker._poses(bodies, trajectory.positions)
+    geometry = collision.body_geometry(bodies)
+    smallest, earliest = math.inf, math.inf
+    for a, b, box, segments in pairs:
+        if labels and bodies[b].label not in labels:
+            continue
+        for lo, hi, keep in segments:
+            samples = np.arange(lo, hi + 1)
+            n = len(samples)
+            lower, _ = checker.bounds(
+                poses[samples, a], poses[samples, b], geometry,
+                np.full(n, a), np.full(n, b), np.full(n, box),
+            )
+            for s in samples[lower - keep < 0.05]:
+                gap = checker._distance(objects, a, b, poses[s]) - keep
+                smallest = min(smallest, gap)
+                if gap <= 0.0:
+                    earliest = min(earliest, float(trajectory.times[s]))
+    return smallest, earliest
+
+
+# --- the URDF -----------------------------------------------------------------------------
+
+
+def test_urdf_keeps_the_six_joint_ik_chain():
+    arm = kinematics.load_arm(URDF)
+    assert arm.joint_names == kinematics.JOINT_NAMES
+
+
+def test_urdf_has_the_three_kinova_fingers_on_link_6():
+    root = ElementTree.parse(URDF).getroot()
+    joints = {j.get('name'): j for j in root.iter('joint')}
+    for i in (1, 2, 3):
+        finger = joints[f'j2n6s300_joint_finger_{i}']
+        assert finger.get('type') == 'revolute'
+        assert finger.find('parent').get('link') == 'j2n6s300_link_6'
+        limit = finger.find('limit')
+        assert (float(limit.get('lower')), float(limit.get('upper'))) == (0.0, 1.51)
+        tip = joints[f'j2n6s300_joint_finger_tip_{i}']
+        assert tip.find('parent').get('link') == f'j2n6s300_link_finger_{i}'
+
+
+def test_every_link_but_the_tool_has_collision_geometry():
+    model = collision.load_arm_model(URDF)
+    links = {link for link, _ in model.shapes}
+    expected = {f'j2n6s300_link_{i}' for i in range(1, 7)} | {'j2n6s300_link_base'}
+    expected |= {f'j2n6s300_link_finger{t}_{i}' for t in ('', '_tip') for i in (1, 2, 3)}
+    assert links == expected
+    for _, shape in model.shapes:
+        assert 0.01 < shape.dimensions[0] < 0.07  # radii from the kinova-ros meshes
+
+
+def test_our_forward_kinematics_places_the_tool_as_the_planner_does(shelf_planner):
+    model = collision.load_arm_model(URDF)
+    q = kinematics.random_configurations(shelf_planner.arm, 50, np.random.default_rng(1))
+    np.testing.assert_allclose(
+        model.link_poses(q)[kinematics.TOOL_LINK],
+        kinematics.forward(shelf_planner.arm, q),
+        atol=1e-6,  # pytorch-kinematics builds its joint origins in float32, then casts
+    )
+
+
+def test_unreadable_or_wrong_urdf_is_refused(tmp_path, shelf_planner):
+    with pytest.raises(kinematics.KinematicsError, match='cannot read'):
+        collision.load_arm_model(tmp_path / 'missing.urdf')
+    other = tmp_path / 'other.urdf'
+    other.write_text(
+        open(URDF).read().replace('xyz="0 -0.410 0"', 'xyz="0 -0.500 0"')
+    )
+    with pytest.raises(kinematics.KinematicsError, match='does not place'):
+        CollisionChecker(shelf_planner.arm, shelf_planner.workcell, urdf=str(other))
+
+
+# --- the bounds ---------------------------------------------------------------------------
+
+
+def test_segment_distance_matches_dense_sampling():
+    rng = np.random.default_rng(2)
+    p1, d1, p2, d2 = (rng.normal(size=(200, 3)) * 0.2 for _ in range(4))
+    d2[:20] = 0.0  # points
+    d2[20:40] = d1[20:40] * 0.5  # parallel
+    got = collision._segment_distance(p1, d1, p2, d2)
+    s = np.linspace(0.0, 1.0, 301)
+    for i in range(len(p1)):
+        a = p1[i] + s[:, None] * d1[i]
+        b = p2[i] + s[:, None] * d2[i]
+        dense = np.min(np.linalg.norm(a[:, None] - b[None], axis=-1))
+        step = (np.linalg.norm(d1[i]) + np.linalg.norm(d2[i])) / 300
+        assert dense - step - 1e-12 <= got[i] <= dense + 1e-12
+
+
+def test_bounds_hold_fcl_distances_between(checker, fetch):
+    bodies, objects, pairs = checker.scene(fetch)
+    geometry = collision.body_geometry(bodies)
+    q = kinematics.random_configurations(
+        kinematics.load_arm(URDF), 40, np.random.default_rng(3)
+    )
+    poses = checker._poses(bodies, q)
+    checked = 0
+    for a, b, box, _ in pairs:
+        lower, upper = checker.bounds(
+            poses[:, a], poses[:, b], geometry,
+            np.full(len(q), a), np.full(len(q), b), np.full(len(q), box),
+        )
+        for s in range(len(q)):
+            exact = checker._distance(objects, a, b, poses[s])
+            if exact > 0.0:  # FCL's value inside a contact is not a distance
+                assert lower[s] <= exact + 1e-9 <= upper[s] + 2e-9
+                checked += 1
+    assert checked > 1000
+
+
+def surface_points(shape):
+    """Points (P, 3) in the shape frame on which its displacement is largest."""
+    if shape.kind == 'box':
+        corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        return corners * np.array(shape.dimensions) / 2.0
+    if shape.kind == 'sphere':
+        u = np.random.default_rng(4).normal(size=(64, 3))
+        return shape.dimensions[0] * u / np.linalg.norm(u, axis=1, keepdims=True)
+    radius, length = shape.dimensions
+    angle = np.linspace(0.0, 2.0 * math.pi, 32, endpoint=False)
+    rim = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+    return np.concatenate(
+        [np.hstack([rim, np.full((32, 1), z)]) for z in (-length / 2.0, length / 2.0)]
+    )
+
+
+def test_sweep_bound_is_never_below_the_true_displacement(checker, fetch):
+    """On random jerky trajectories, dense FK of every shape's points stays within the bound."""
+    bodies, _, _ = checker.scene(fetch)
+    bodies = [b for b in bodies if b.link]  # the arm's shapes and the carried part
+    arm = kinematics.load_arm(URDF)
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for _ in range(8):
+        start = kinematics.random_configurations(arm, 1, rng)[0]
+        speeds = rng.uniform(-0.8, 0.8, size=(400, 6)) * (rng.random((400, 6)) < 0.7)
+        q = start + np.cumsum(speeds * 0.01 * rng.uniform(0.2, 3.0), axis=0)
+        begin = rng.integers(0, 300, size=12)
+        end = begin + rng.integers(1, 100, size=12)
+        bound = checker.sweep_bounds(bodies, q, begin, end)
+        poses = checker._poses(bodies, q)
+        for i, body in enumerate(bodies):
+            points = surface_points(body.shape)
+            placed = poses[:, i, :3, :3] @ points.T + poses[:, i, :3, 3:4]  # (N, 3, P)
+            for e, (a, b) in enumerate(zip(begin, end)):
+                moved = np.linalg.norm(placed[a : b + 1] - placed[a], axis=1).max()
+                assert moved <= bound[e, i] + 1e-12, (body.label, a, b)
+                worst = max(worst, moved / max(bound[e, i], 1e-12))
+    assert worst > 0.2  # the bound is not vacuous
+
+
+# --- real fetches -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    'task, part',
+    [('shelf_game', 'long_column'), ('shelf_game', 'shelf'), ('bookcase', 'connector')],
+)
+def test_verdict_on_real_fetches_equals_brute_force(request, task, part):
+    planner = request.getfixturevalue(
+        'shelf_planner' if task == 'shelf_game' else 'bookcase_planner'
+    )
+    checker = CollisionChecker(planner.arm, planner.workcell, task)
+    trajectory = planner.plan(part, slot=0)
+    gap, earliest = reference(checker, trajectory)
+    if gap <= 0.0:
+        with pytest.raises(CollisionError) as caught:
+            checker(trajectory)
+        assert caught.value.time == pytest.approx(earliest)
+    else:
+        assert checker(trajectory) is None
+
+
+def test_an_obstacle_in_the_way_of_a_fetch_is_caught(shelf_planner, fetch):
+    lift, release = fetch.waypoint('lift').index, fetch.waypoint('release').index
+    middle = (lift + release) // 2
+    tool = kinematics.forward(shelf_planner.arm, fetch.positions[middle])[:3, 3]
+    block = Obstacle('block', tool, np.array([0.05, 0.05, 0.05]))
+    cell = with_obstacles(shelf_planner.workcell, [block])
+    checker = CollisionChecker(shelf_planner.arm, cell, 'shelf_game')
+    with pytest.raises(CollisionError, match='block') as caught:
+        checker(fetch)
+    error = caught.value
+    assert error.obstacle == 'block'
+    assert error.body.startswith('j2n6s300_link') or error.body == 'carried short_column'
+    assert error.time == pytest.approx(reference(checker, fetch, labels={'block'})[1])
+    assert error.time <= fetch.times[middle]
+    assert isinstance(error, PlanningError)
+
+
+def test_an_obstacle_a_hair_beyond_the_clearance_is_no_false_alarm(shelf_planner, fetch):
+    """A box lowered onto the carry path: passes 0.5 mm outside the clearance, fails inside."""
+    release = fetch.waypoint('release').index
+    tool = kinematics.forward(shelf_planner.arm, fetch.positions[release - 100])[:3, 3]
+    clearance = shelf_planner.workcell.safety.clearance
+
+    def placed(height):
+        box = Obstacle('lid', tool + np.array([0.0, 0.0, height]), np.array([0.3, 0.3, 0.02]))
+        cell = with_obstacles(shelf_planner.workcell, [box])
+        checker = CollisionChecker(shelf_planner.arm, cell, 'shelf_game')
+        return checker, reference(checker, fetch, labels={'lid'})[0]
+
+    low, high = 0.0, 0.5  # gap < 0 at low, > 0 at high
+    assert placed(low)[1] < 0.0 < placed(high)[1]
+    for _ in range(30):
+        middle = (low + high) / 2.0
+        checker, gap = placed(middle)
+        if 0.0005 <= gap <= 0.001:
+            break
+        low, high = (middle, high) if gap < 0.0005 else (low, middle)
+    assert 0.0005 <= gap <= 0.001
+    assert checker(fetch) is None
+    checker, gap = placed(middle - 0.002)
+    assert gap <= 0.0
+    with pytest.raises(CollisionError, match='lid'):
+        checker(fetch)
+    assert clearance > 0.0
+
+
+def test_the_part_is_exempt_from_its_support_only_while_it_leaves_it(checker, fetch):
+    bodies, _, pairs = checker.scene(fetch)
+    grasp, release = fetch.waypoint('grasp').index, fetch.waypoint('release').index
+    lift = fetch.waypoint('lift').index
+    by_label = {(bodies[a].label, bodies[b].label): segments for a, b, _, segments in pairs}
+    rack = by_label[('carried short_column', 'storage_rack')]
+    assert rack == [(lift, release, checker.clearance)]  # the column stands in the rack
+    assert by_label[('carried short_column', 'person')] == [(grasp, release, checker.clearance)]
+    tip = by_label[('j2n6s300_link_finger_tip_1', 'storage_rack')]
+    assert (fetch.waypoint('pre_grasp').index, lift, 0.0) in tip  # may come close, not touch
+    assert ('j2n6s300_link_base', 'table') not in by_label  # mounted on it
+    assert ('carried short_column', 'j2n6s300_link_6') not in by_label  # holding it
+
+
+def test_stats_say_not_every_sample_was_checked(checker, fetch):
+    stats = checker.check(fetch)
+    assert stats.samples < len(fetch.times) / 5
+
+
+def test_bad_fetches_are_refused(checker, fetch):
+    no_grasp = dataclasses.replace(
+        fetch, waypoints=tuple(w for w in fetch.waypoints if w.name != 'grasp')
+    )
+    with pytest.raises(PlanningError, match='no grasp'):
+        checker(no_grasp)
+    with pytest.raises(PlanningError, match='unknown part'):
+        checker(dataclasses.replace(fetch, part='anvil'))
+    with pytest.raises(PlanningError, match='no slot'):
+        checker(dataclasses.replace(fetch, slot='nowhere'))
+
