@@ -59,8 +59,12 @@ def reference(checker, trajectory, labels=None):
             samples = np.arange(lo, hi + 1)
             n = len(samples)
             lower, _ = checker.bounds(
-                poses[samples, a], poses[samples, b], geometry,
-                np.full(n, a), np.full(n, b), np.full(n, box),
+                poses[samples, a],
+                poses[samples, b],
+                geometry,
+                np.full(n, a),
+                np.full(n, b),
+                np.full(n, box),
             )
             for s in samples[lower - keep < 0.05]:
                 gap = checker._distance(objects, a, b, poses[s]) - keep
@@ -115,9 +119,7 @@ def test_unreadable_or_wrong_urdf_is_refused(tmp_path, shelf_planner):
     with pytest.raises(kinematics.KinematicsError, match='cannot read'):
         collision.load_arm_model(tmp_path / 'missing.urdf')
     other = tmp_path / 'other.urdf'
-    other.write_text(
-        open(URDF).read().replace('xyz="0 -0.410 0"', 'xyz="0 -0.500 0"')
-    )
+    other.write_text(open(URDF).read().replace('xyz="0 -0.410 0"', 'xyz="0 -0.500 0"'))
     with pytest.raises(kinematics.KinematicsError, match='does not place'):
         CollisionChecker(shelf_planner.arm, shelf_planner.workcell, urdf=str(other))
 
@@ -143,15 +145,17 @@ def test_segment_distance_matches_dense_sampling():
 def test_bounds_hold_fcl_distances_between(checker, fetch):
     bodies, objects, pairs = checker.scene(fetch)
     geometry = collision.body_geometry(bodies)
-    q = kinematics.random_configurations(
-        kinematics.load_arm(URDF), 40, np.random.default_rng(3)
-    )
+    q = kinematics.random_configurations(kinematics.load_arm(URDF), 40, np.random.default_rng(3))
     poses = checker._poses(bodies, q)
     checked = 0
     for a, b, box, _ in pairs:
         lower, upper = checker.bounds(
-            poses[:, a], poses[:, b], geometry,
-            np.full(len(q), a), np.full(len(q), b), np.full(len(q), box),
+            poses[:, a],
+            poses[:, b],
+            geometry,
+            np.full(len(q), a),
+            np.full(len(q), b),
+            np.full(len(q), box),
         )
         for s in range(len(q)):
             exact = checker._distance(objects, a, b, poses[s])
@@ -299,4 +303,3 @@ def test_bad_fetches_are_refused(checker, fetch):
         checker(dataclasses.replace(fetch, part='anvil'))
     with pytest.raises(PlanningError, match='no slot'):
         checker(dataclasses.replace(fetch, slot='nowhere'))
-
