@@ -7,24 +7,30 @@ the 'release' waypoint as it stood in its slot. Every checked pair keeps ``safet
 
 Not every sample is checked. Between two checked samples a and b, no point of a shape moves
 farther than its *sweep bound*, sum_j V_j R_j: V_j is joint j's travel from a to b (the summed
-|dq_j| of the samples between), R_j the farthest the shape reaches from joint j's axis (bounded
-by the joint offsets along the chain plus the shape's bounding radius). So a pair whose distance
-at a exceeds the clearance plus the two shapes' bounds is clear on [a, b]; otherwise the interval
-is halved at a newly checked sample, down to neighbouring samples. The result is exact at every
-sample: no collision is missed and no pair is reported that keeps the clearance at every sample.
-A bounding-sphere distance (a lower bound, in numpy) spares FCL the clearly distant pairs.
+|dq_j| of the samples between), R_j the farthest the shape gets from joint j's axis meanwhile
+(its distance at a plus its bounding radius plus what the joints after j add, and never more
+than the joint offsets along the chain plus that radius). A joint moving both shapes of a pair
+leaves their distance unchanged and is left out. So a pair whose distance at a exceeds its
+clearance plus the two shapes' bounds is clear on [a, b]; otherwise the interval is cut into
+PARTS pieces at newly checked samples, down to neighbouring samples. The result is exact at
+every sample: no collision is missed, and a pair keeping the clearance at every sample is never
+reported. Cheap lower and upper bounds in numpy (bounding balls, then the distance between
+segments inside the shapes) spare FCL the pairs they settle.
 
-Allowed contacts (never checked):
+Allowed contacts (not checked, or checked at zero clearance):
 - links on either side of a joint, and the pairs Kinova's MoveIt configuration of the j2n6s300
   disables (kinova-ros j2n6s300_moveit_config/config/j2n6s300.srdf: adjacent or never in
   collision): of the arm's own pairs only SELF_PAIRS are checked;
-- shapes that no arm joint moves (the base on the table it is mounted on) against obstacles, and
-  the fingers among themselves (fixed here);
+- shapes that no arm joint moves (the base, mounted on the table) against obstacles, and the
+  fingers among themselves (fixed here);
 - the carried part against the hand and the fingers holding it;
 - the carried part against its supports, the obstacles within the clearance of it at the grasp
   (it stands on or in them) from the grasp to the next waypoint (the lift), and those within the
   clearance of it at the release from the waypoint before the release to the release (a part put
-  down), as MoveIt Task Constructor allows the object and its support surface during the lift.
+  down), as MoveIt Task Constructor allows the object and its support surface during the lift;
+- the hand and fingers against those supports, from the waypoint before the grasp to the one
+  after it (and likewise around the release): they may come closer than the clearance, but
+  must not touch.
 Plain Python: no ROS imports here.
 """
 
@@ -46,10 +52,10 @@ from assembly_assist.planner.workcell import PartType, Workcell, WorkcellError
 
 #: Finger joint angle of the collision model (rad): 0 is open in kinova-ros.
 FINGER_ANGLE = 0.0
-#: Samples between checked samples before any halving (0.5 s at 100 Hz).
+#: Samples between checked samples before any cut (0.5 s at 100 Hz).
 STEP = 50
-#: Pieces an unsettled interval is cut into (halved).
-PARTS = 2
+#: Pieces an unsettled interval is cut into.
+PARTS = 4
 #: Points along a shape's spine for the lower bound of its distance to an obstacle box.
 SPINE_POINTS = 9
 #: Links the carried part is never checked against: they hold it.
@@ -478,7 +484,7 @@ class CollisionChecker:
         return out
 
     def _search(self, bodies, objects, pairs, q, grid, times) -> CheckStats:
-        """Check the pairs on their segments by intervals of the grid, halved where needed."""
+        """Check the pairs on their segments by intervals of the grid, cut where needed."""
         first = np.array([pair[0] for pair in pairs])
         second = np.array([pair[1] for pair in pairs])
         box = np.array([pair[2] for pair in pairs])
@@ -511,7 +517,7 @@ class CollisionChecker:
         near = np.empty((len(q), len(bodies), len(self.axes)))
         placed = np.zeros(len(q), dtype=bool)
         travel = _travel(q)
-        known = np.full((len(pairs), len(q)), np.nan)  # FCL distances by pair and sample
+        known = {}  # FCL distances by (pair, sample)
         found, bounded = [], 0
         while len(pending):
             p, start, end = pending.T
@@ -522,15 +528,12 @@ class CollisionChecker:
                 near[new] = self.axis_distances(links, poses[new, :, :3, 3])
                 placed[new] = True
             a, b = first[p], second[p]
-            moved = travel[end] - travel[start]
-            sweep = np.sum(
-                (
-                    _sweep(moved, fixed[a], near[start, a], radius[a, None])
-                    + _sweep(moved, fixed[b], near[start, b], radius[b, None])
-                )
-                * own[p],
-                axis=-1,
-            )
+            # Per interval and body (many pairs share both), then per pair.
+            spans, which = np.unique(start * len(q) + end, return_inverse=True)
+            first_sample, last_sample = spans // len(q), spans % len(q)
+            moved = (travel[last_sample] - travel[first_sample])[:, None, :]
+            terms = _sweep(moved, fixed[None], near[first_sample], radius[None, :, None])
+            sweep = np.sum((terms[which, a] + terms[which, b]) * own[p], axis=-1)
             # Bounding balls first (cheap), then spines for the pairs the balls do not settle.
             offset = poses[start, a, :3, 3] - poses[start, b, :3, 3]
             outside = np.maximum(np.abs(offset) - half[b], 0.0)
@@ -551,35 +554,33 @@ class CollisionChecker:
             )
             bounded += len(close)
             # FCL only where its distance can settle the interval: no closer than the bounds
-            # allow, and not to be halved anyway (the start is checked again in the first half).
+            # allow, and not to be cut anyway (the start is checked again in the first piece).
             long = end - start > 1
             unsure = np.flatnonzero((bound - sweep <= keep) & ~(long & (upper - sweep <= keep)))
             split = long & (bound - sweep <= keep) & (upper - sweep <= keep)
-            missing = unsure[np.isnan(known[p[unsure], start[unsure]])]
-            for pair, sample in set(zip(p[missing].tolist(), start[missing].tolist())):
-                known[pair, sample] = self._distance(
-                    objects, first[pair], second[pair], poses[sample]
-                )
             distance = bound
-            distance[unsure] = known[p[unsure], start[unsure]]
+            for e, key in zip(unsure, zip(p[unsure].tolist(), start[unsure].tolist())):
+                if key not in known:
+                    known[key] = self._distance(objects, a[e], b[e], poses[key[1]])
+                distance[e] = known[key]
             hit = np.zeros(len(p), dtype=bool)
             hit[unsure] = distance[unsure] <= keep[unsure]
             found += [(start[e], a[e], b[e], distance[e], keep[e]) for e in np.flatnonzero(hit)]
-            halve = np.flatnonzero(split | (~hit & (distance - sweep <= keep) & long))
-            cuts = start[halve, None] + (
-                (end[halve] - start[halve])[:, None] * np.arange(PARTS + 1) // PARTS
+            cut = np.flatnonzero(split | (~hit & (distance - sweep <= keep) & long))
+            cuts = start[cut, None] + (
+                (end[cut] - start[cut])[:, None] * np.arange(PARTS + 1) // PARTS
             )
             pieces = np.stack(
-                [np.repeat(p[halve], PARTS), cuts[:, :-1].ravel(), cuts[:, 1:].ravel()], axis=1
+                [np.repeat(p[cut], PARTS), cuts[:, :-1].ravel(), cuts[:, 1:].ravel()], axis=1
             )
             nonempty = pieces[:, 2] > pieces[:, 1]
-            pending, keep = pieces[nonempty], np.repeat(keep[halve], PARTS)[nonempty]
+            pending, keep = pieces[nonempty], np.repeat(keep[cut], PARTS)[nonempty]
         if found:
             sample, a, b, distance, clearance = min(found)
             raise CollisionError(
                 bodies[a].label, bodies[b].label, float(times[sample]), distance, clearance
             )
-        return CheckStats(int(placed.sum()), bounded, int(np.sum(~np.isnan(known))))
+        return CheckStats(int(placed.sum()), bounded, len(known))
 
 
 def body_geometry(bodies: list) -> tuple:
