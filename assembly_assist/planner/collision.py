@@ -293,7 +293,8 @@ class CollisionChecker:
             raise WorkcellError(f"unknown task '{self.task}' (workcell {workcell.path})")
         self.parts = workcell.tasks[self.task]
         self.clearance = workcell.safety.clearance
-        self.model = load_arm_model(urdf or bundled_path(ARM_URDF))
+        urdf = urdf or bundled_path(ARM_URDF)
+        self.model = load_arm_model(urdf)
         home = np.asarray(workcell.home)[None]
         if not np.allclose(
             self.model.link_poses(home)[TOOL_LINK][0], kinematics.forward(arm, home)[0], atol=1e-6
