@@ -576,6 +576,9 @@ class CollisionChecker:
             )
             nonempty = pieces[:, 2] > pieces[:, 1]
             pending, keep = pieces[nonempty], np.repeat(keep[cut], PARTS)[nonempty]
+            if found:  # only an earlier collision can change the report
+                earlier = pending[:, 1] < min(found)[0]
+                pending, keep = pending[earlier], keep[earlier]
         if found:
             sample, a, b, distance, clearance = min(found)
             raise CollisionError(
