@@ -147,11 +147,13 @@ class ArmModel:
         poses = {self.root: np.broadcast_to(np.eye(4), (len(q), 4, 4))}
         arm_index = {name: i for i, name in enumerate(JOINT_NAMES)}
         for joint in self.joints:
-            frame = poses[joint.parent] @ joint.origin
-            if joint.kind != 'fixed':
-                angle = q[:, arm_index[joint.name]] if joint.name in arm_index else FINGER_ANGLE
-                frame = frame @ _turn(joint.axis, np.broadcast_to(angle, len(q)))
-            poses[joint.child] = frame
+            if joint.name in arm_index:
+                turned = joint.origin @ _turn(joint.axis, q[:, arm_index[joint.name]])
+            elif joint.kind != 'fixed':  # a finger, at FINGER_ANGLE
+                turned = joint.origin @ _turn(joint.axis, np.array([FINGER_ANGLE]))[0]
+            else:
+                turned = joint.origin
+            poses[joint.child] = poses[joint.parent] @ turned
         return poses
 
     def chain_to(self, link: str) -> list:
@@ -303,6 +305,7 @@ class CollisionChecker:
                 f'the collision URDF {urdf} does not place {TOOL_LINK} as the arm does'
             )
         self.axes = [next(j for j in self.model.joints if j.name == n) for n in JOINT_NAMES]
+        self.axis_directions = np.array([joint.axis for joint in self.axes])
         self.bodies = [self._body(link, link, shape) for link, shape in self.model.shapes]
         self.obstacles = [
             _Body(
@@ -475,14 +478,13 @@ class CollisionChecker:
 
     def axis_distances(self, links: dict, centres: np.ndarray) -> np.ndarray:
         """Distances (S, bodies, 6) of body centres (S, bodies, 3) from each arm joint's axis."""
-        out = np.empty(centres.shape[:2] + (len(self.axes),))
-        for j, joint in enumerate(self.axes):
-            frame = links[joint.child]
-            origin, direction = frame[:, None, :3, 3], (frame[:, :3, :3] @ joint.axis)[:, None]
-            offset = centres - origin
-            along = np.sum(offset * direction, axis=-1, keepdims=True)
-            out[..., j] = np.linalg.norm(offset - along * direction, axis=-1)
-        return out
+        frames = np.stack([links[joint.child] for joint in self.axes], axis=1)  # (S, 6, 4, 4)
+        directions = np.einsum('sjik,jk->sji', frames[:, :, :3, :3], self.axis_directions)
+        offset = centres[:, :, None, :] - frames[:, None, :, :3, 3]  # (S, bodies, 6, 3)
+        along = np.einsum('sbjk,sjk->sbj', offset, directions)
+        return np.sqrt(
+            np.maximum(np.einsum('sbjk,sbjk->sbj', offset, offset) - along * along, 0.0)
+        )
 
     def _search(self, bodies, objects, pairs, q, grid, times) -> CheckStats:
         """Check the pairs on their segments by intervals of the grid, cut where needed."""
