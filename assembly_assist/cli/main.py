@@ -170,6 +170,7 @@ BENCHES = {
     'ros': 'assembly_assist.bench.ros:run',
     'planner': 'assembly_assist.bench.planner:run',
     'simulate': 'assembly_assist.bench.simulation:run',
+    'collision': 'assembly_assist.bench.collision:run',
 }
 
 
