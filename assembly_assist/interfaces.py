@@ -7,6 +7,8 @@ prediction topics carry. Plain Python: the ROS shell turns the QoS entries into 
 """
 from __future__ import annotations
 
+import unicodedata
+
 NOOP = 'NOOP'
 STEP_SEPARATOR = ','
 
@@ -59,8 +61,41 @@ def qos_of_topic(name: str) -> dict:
     return ACTION_QOS
 
 
-class StepTextError(ValueError):
+ASCII_WHITESPACE = ' \t\n\r\x0b\x0c'
+# ASCII whitespace allowed around a token ('cl\r\n', an editor's indent); more is malformed.
+MAX_PADDING = 8
+
+
+class TextError(ValueError):
+    """A text that is not a bare token: control characters, non-ASCII spaces, heavy padding."""
+
+
+class StepTextError(TextError):
     """A step text that is not in the format of the prediction topics."""
+
+
+def _unpadded(text: str) -> str:
+    """``text`` without the ASCII whitespace around it; TextError if there is too much."""
+    bare = text.strip(ASCII_WHITESPACE)
+    if len(text) - len(bare) > MAX_PADDING:
+        raise TextError(f'{len(text) - len(bare)} whitespace characters around {bare[:40]!r} '
+                        f'(at most {MAX_PADDING})')
+    return bare
+
+
+def bare_token(text: str) -> str:
+    r"""``text`` without the ASCII whitespace around it, if what is left can be a token.
+
+    Raises TextError when more than ``MAX_PADDING`` ASCII whitespace characters surround it or
+    when it holds any other whitespace (``\u00a0``, ``\u3000``, ``\x85``, an inner space)
+    or a control or format character (NUL, ``\x1f``, zero-width spaces: Unicode category C).
+    The empty string is returned as it is.
+    """
+    token = _unpadded(text)
+    for char in token:
+        if char.isspace() or unicodedata.category(char).startswith('C'):
+            raise TextError(f'character {char!r} in {token[:40]!r} (only a bare token is read)')
+    return token
 
 
 def format_step(parts) -> str:
@@ -72,14 +107,18 @@ def parse_step(text: str) -> tuple[str, ...] | None:
     """The part types of a step text; ``()`` for ``NOOP``, None for ``''`` (an abstention).
 
     The inverse of ``format_step``: ASCII whitespace around the text and around each part is
-    ignored; an empty part (``'a,,b'``) is a StepTextError.
+    ignored (at most ``MAX_PADDING`` characters each); an empty part (``'a,,b'``) or a part
+    that ``bare_token`` refuses is a StepTextError.
     """
-    text = text.strip()
-    if not text:
-        return None
-    if text == NOOP:
-        return ()
-    parts = tuple(part.strip() for part in text.split(STEP_SEPARATOR))
+    try:
+        text = _unpadded(text)
+        if not text:
+            return None
+        if text == NOOP:
+            return ()
+        parts = tuple(bare_token(part) for part in text.split(STEP_SEPARATOR))
+    except TextError as error:
+        raise StepTextError(f'step {text[:80]!r}: {error}') from None
     if not all(parts):
         raise StepTextError(f'step {text!r} has an empty part type')
     return parts

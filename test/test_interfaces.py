@@ -5,10 +5,13 @@ from assembly_assist.interfaces import (
     ACTION_QOS,
     FETCH_TOPICS,
     LATCHED_QOS,
+    MAX_PADDING,
     NOOP,
     QOS,
     TOPICS,
     StepTextError,
+    TextError,
+    bare_token,
     format_step,
     parse_step,
     qos_of_topic,
@@ -32,6 +35,21 @@ def test_parse_step_ignores_spaces_and_abstains_on_empty_text():
 def test_parse_step_rejects_an_empty_part():
     with pytest.raises(StepTextError, match='empty part'):
         parse_step('shelf,,long_column')
+
+
+@pytest.mark.parametrize('text', ['shelf\u00a0', '\u2003shelf', 'shelf,\u3000long_column',
+                                  '\x85shelf', '\x1fshelf', 'shelf\x00junk', 'shelf, long column',
+                                  ' ' * 254 + 'shelf', 'shelf,' + ' ' * 20 + 'long_column'])
+def test_parse_step_reads_only_bare_part_types(text):
+    with pytest.raises(StepTextError):
+        parse_step(text)
+
+
+def test_bare_token_allows_a_little_ascii_whitespace():
+    assert bare_token(' \tshelf\r\n') == 'shelf'
+    assert bare_token(' ' * MAX_PADDING) == ''
+    with pytest.raises(TextError, match='at most'):
+        bare_token(' ' * (MAX_PADDING + 1) + 'shelf')
 
 
 def test_every_default_topic_has_its_qos():

@@ -8,10 +8,13 @@ recorded demonstration by replaying the recorded messages through ``History``:
   ``NOOP`` reports an empty step explicitly;
 - when none was reported and ``assume_prediction_accepted`` is true, the step set that was
   published as the prediction counts as performed (an abstention counts as NOOP);
-- an input is rejected, and changes nothing, when it is empty or longer than ``MAX_CHARS``
-  (``malformed``), not a token of the task (``undeclared``), a primary action given as a
-  secondary one or the reverse (``wrong_topic``), or a primary action already performed by
-  this person (``repeated``); ASCII whitespace around a token is ignored;
+- an input is rejected, and changes nothing, when it is not a bare token (``malformed``:
+  empty, longer than ``MAX_CHARS``, with a control character such as NUL, non-ASCII or inner
+  whitespace, or more than ``interfaces.MAX_PADDING`` ASCII whitespace characters around it,
+  see ``interfaces.bare_token``), not a token of the task (``undeclared``), a primary action
+  given as a secondary one or the reverse (``wrong_topic``), or a primary action already
+  performed by this person (``repeated``); a few ASCII whitespace characters around a token
+  are ignored;
 - when the last primary action is performed the task is complete and, in an ``OnlineSession``,
   the next person starts at once; a repeat of that last action (``ros2 topic pub`` at 1 Hz) is
   still ``repeated`` until ``reset``.
@@ -22,7 +25,7 @@ import random
 from collections import Counter
 from dataclasses import dataclass
 
-from assembly_assist.interfaces import NOOP
+from assembly_assist.interfaces import NOOP, TextError, bare_token
 from assembly_assist.method.predictors import Predictor, make_predictor
 from assembly_assist.method.steps import StepSequence, step_key
 from assembly_assist.method.task import Task, TaskError
@@ -30,7 +33,6 @@ from assembly_assist.method.task import Task, TaskError
 MAX_CHARS = 256
 REASONS = ('malformed', 'undeclared', 'wrong_topic', 'repeated')
 PRIMARY, SECONDARY = 'primary', 'secondary'
-ASCII_WHITESPACE = ' \t\n\r\x0b\x0c'
 
 
 class SessionError(ValueError):
@@ -54,10 +56,13 @@ class Accepted:
 
 
 def read_token(text: str) -> str:
-    """The token of an input text (ASCII whitespace around it ignored), or SessionError."""
+    """The bare token of an input text (``interfaces.bare_token``), else SessionError."""
     if len(text) > MAX_CHARS:
         raise SessionError('malformed', f'input of {len(text)} characters (at most {MAX_CHARS})')
-    token = text.strip(ASCII_WHITESPACE)
+    try:
+        token = bare_token(text)
+    except TextError as error:
+        raise SessionError('malformed', str(error)) from None
     if not token:
         raise SessionError('malformed', 'empty input')
     return token

@@ -1,6 +1,7 @@
 """The online session: every step and acceptance rule of INTERFACES.md (Step semantics)."""
 import pytest
 
+from assembly_assist.interfaces import MAX_PADDING
 from assembly_assist.method.predictors import make_predictor
 from assembly_assist.method.session import (
     MAX_CHARS,
@@ -27,8 +28,8 @@ def model():
 
 @pytest.mark.parametrize('text, reason', [('', 'malformed'), ('   ', 'malformed'),
                                           ('x' * (MAX_CHARS + 1), 'malformed'),
-                                          ('zz', 'undeclared'), ('p1\u00a0', 'undeclared'),
-                                          ('\u2003p1', 'undeclared')])
+                                          ('zz', 'undeclared'), ('p1\u00a0', 'malformed'),
+                                          ('\u2003p1', 'malformed')])
 def test_malformed_and_undeclared_inputs(text, reason):
     with pytest.raises(SessionError) as error:
         History(TOY).add(read_token(text))
@@ -37,6 +38,18 @@ def test_malformed_and_undeclared_inputs(text, reason):
 
 def test_ascii_whitespace_around_a_token_is_ignored():
     assert read_token(' \tp1\r\n') == 'p1'
+    assert read_token(' ' * MAX_PADDING + 'p1') == 'p1'
+
+
+# The strings of issue 8 that were once read as 'cl', and a few of their kind.
+@pytest.mark.parametrize('text', ['cl\u00a0', '\u2003cl', 'cl\u3000', '\x85cl', '\x1fcl',
+                                  ' ' * 254 + 'cl', 'cl\x00junk', 'cl\x00', '\x00cl', 'c\u200bl',
+                                  'c l', 'cl\x7f', '\u2028cl', ' ' * (MAX_PADDING + 1) + 'cl',
+                                  'cl' + '\n' * (MAX_PADDING + 1), ' ' * MAX_CHARS + 'cl'])
+def test_only_a_bare_token_is_read(text):
+    with pytest.raises(SessionError) as error:
+        read_token(text)
+    assert error.value.reason == 'malformed'
 
 
 @pytest.mark.parametrize('token, kind', [('fa', PRIMARY), ('NOOP', PRIMARY), ('p1', SECONDARY)])
