@@ -1,7 +1,10 @@
 """The model file (INTERFACES.md, Model): human-readable JSON, never pickle, with a format version.
 
 It holds the task, the options, the training demonstrations and both stages' clusters with their
-thresholds and scores; loading checks the format, its version and the task.
+thresholds and scores. Loading checks, before anything is built, the format and its version, the
+whole document against the JSON Schema ``model_schema.MODEL_SCHEMA`` (jsonschema, Draft 2020-12),
+then every part, token and index against the model's task (``model_schema.task_problem``); any
+failure, a file nested too deep for the JSON parser included, is one ModelError.
 """
 from __future__ import annotations
 
@@ -9,14 +12,18 @@ import json
 from pathlib import Path
 
 import numpy as np
+from jsonschema import Draft202012Validator
+from jsonschema.exceptions import best_match
 
+from assembly_assist.io.model_schema import MODEL_SCHEMA, task_problem
 from assembly_assist.method.clustering import Clustering
-from assembly_assist.method.demonstration import DemoError, Demonstration, check_demonstration
+from assembly_assist.method.demonstration import Demonstration, check_demonstration
 from assembly_assist.method.model import Model, check_options, people_of
-from assembly_assist.method.task import TaskError, task_from_dict
+from assembly_assist.method.task import task_from_dict
 
 FORMAT = 'assembly_assist.model'
 FORMAT_VERSION = 1
+_VALIDATOR = Draft202012Validator(MODEL_SCHEMA)
 
 
 class ModelError(ValueError):
@@ -79,25 +86,31 @@ def model_from_dict(data, source='<model>'):
     if data.get('format_version') != FORMAT_VERSION:
         raise ModelError(f'{source}: model format version {data.get("format_version")!r}, '
                          f'this assembly_assist reads version {FORMAT_VERSION}; retrain it')
+    error = best_match(_VALIDATOR.iter_errors(data))
+    if error is not None:
+        raise ModelError(f'{source}: malformed model at {error.json_path}: '
+                         f'{_shown(error.message)}')
     try:
         task = task_from_dict(data['task'], f'{source} (task)')
         options = check_options(data['options'])
         demos = [check_demonstration(Demonstration(str(d['user']), tuple(d['tokens']), {},
                                                    d.get('source', '')), task)
                  for d in data['demonstrations']]
-        people = people_of(demos, task, options)
-        high = _clustering_from_dict(data['high_level'])
-        low = {}
-        for entry in data['low_level']:
-            key = (tuple(entry['event']['parts']), int(entry['event']['occurrence']))
-            low[key] = (list(entry['people']), _clustering_from_dict(entry))
-    except (KeyError, TypeError, ValueError, IndexError) as error:
-        if isinstance(error, (TaskError, DemoError)):
-            raise ModelError(f'{source}: {error}') from None
-        raise ModelError(f'{source}: malformed model ({type(error).__name__}: {error})') from None
-    if len(high.person_leaf) != len(people):
-        raise ModelError(f'{source}: malformed model (clusters do not match demonstrations)')
+    except ValueError as error:                   # TaskError, DemoError, a bad option
+        raise ModelError(f'{source}: {error}') from None
+    problem = task_problem(data, task)
+    if problem:
+        raise ModelError(f'{source}: {problem}')
+    people = people_of(demos, task, options)
+    high = _clustering_from_dict(data['high_level'])
+    low = {(tuple(entry['event']['parts']), entry['event']['occurrence']):
+           (list(entry['people']), _clustering_from_dict(entry)) for entry in data['low_level']}
     return Model(task, options, demos, people, high, low)
+
+
+def _shown(text, limit=200):
+    """``text`` cut to ``limit`` characters (a schema error may quote a whole subtree)."""
+    return text if len(text) <= limit else f'{text[:limit]}...'
 
 
 def load_model(path, task_name=None, task=None):
@@ -112,6 +125,8 @@ def load_model(path, task_name=None, task=None):
         raise ModelError(f'{path}: cannot read model ({error.strerror})') from None
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise ModelError(f'{path}: not a JSON model file ({error})') from None
+    except RecursionError:
+        raise ModelError(f'{path}: not a JSON model file (nested too deep)') from None
     model = model_from_dict(data, str(path))
     wanted = task.name if task is not None else task_name
     if wanted is not None and model.task.name != wanted:

@@ -179,7 +179,7 @@ def test_sigkill_mid_session_leaves_a_bag_to_train_on(start_node, probe, model, 
     assert read_session_bags(bag, task)[0].tokens == expected
 
 
-@pytest.mark.parametrize('kind', ['missing', 'malformed', 'version', 'task'])
+@pytest.mark.parametrize('kind', ['missing', 'malformed', 'version', 'task', 'null part'])
 def test_a_bad_model_stops_the_node_with_one_line(kind, model_path, tmp_path):
     path = tmp_path / 'model.json'
     extra = []
@@ -190,13 +190,17 @@ def test_a_bad_model_stops_the_node_with_one_line(kind, model_path, tmp_path):
         path.write_text(json.dumps(dict(data, format_version=999)))
     elif kind == 'task':
         path, extra = model_path, ['-p', 'task:=bookcase']
+    elif kind == 'null part':             # once loaded, then killed the node at an action
+        data = json.loads(model_path.read_text())
+        data['low_level'][0]['sequences'][0][0] = [None]
+        path.write_text(json.dumps(data))
     from ros_helpers import launcher
     result = subprocess.run([str(launcher('infer_node')), '--ros-args', '-p', f'model:={path}',
                              *extra], env=node_env(DOMAIN_ID), capture_output=True, text=True,
                             timeout=60, start_new_session=True)
-    assert result.returncode != 0
+    assert result.returncode == 1
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('infer_node: '), result.stderr
+    assert len(lines) == 1 and lines[0].startswith('infer_node: error: '), result.stderr
     assert 'Traceback' not in result.stdout + result.stderr
 
 
