@@ -1,18 +1,31 @@
 """What the three nodes share: rclpy QoS profiles, parameter declaration, start and spin.
 
 The QoS table and the names are in ``assembly_assist.interfaces``; this module turns them into
-rclpy objects.
+rclpy objects. At start, every ``--params-file`` is checked before rclpy reads it
+(``check_params_files``): rcl would fail on a YAML error with a traceback and silently ignore a
+file that names no node of ours.
 """
 from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import rclpy
+import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# The nodes of this package: assist_bringup hands every params file to each of them, so a file
+# may hold another of these nodes' section only (it is then ignored by the others).
+PACKAGE_NODES = ('infer_node', 'fetch_planner_node', 'sim_arm_node')
+
+
+class ParamsFileError(ValueError):
+    """A ``--params-file`` that cannot be read, is not YAML, or has no section for this node."""
 
 
 def qos_profile(spec: dict) -> QoSProfile:
@@ -62,15 +75,78 @@ def declare_parameters(node, table: dict) -> dict:
     return {name: node.get_parameter(name).value for name in table}
 
 
+def params_files(args) -> list[str]:
+    """The paths given with ``--params-file`` in the ``--ros-args`` sections of ``args``."""
+    paths, in_ros_args = [], False
+    for index, arg in enumerate(args):
+        if arg == '--ros-args':
+            in_ros_args = True
+        elif arg == '--':
+            in_ros_args = False
+        elif in_ros_args and arg == '--params-file' and index + 1 < len(args):
+            paths.append(args[index + 1])
+    return paths
+
+
+def _names_node(key, name) -> bool:
+    """Whether a params file's top-level ``key`` may apply to a node called ``name``.
+
+    rcl matches ``/**`` and ``*`` wildcards against the node's full name; the namespace is not
+    known before the node exists, so only the key's last name is compared: ``infer_node``,
+    ``/ns/infer_node``, ``/**`` and ``/ns/*`` all apply to infer_node.
+    """
+    last = str(key).rstrip('/').rsplit('/', 1)[-1]
+    return last in ('*', '**', name)
+
+
+def check_params_files(args, name: str) -> None:
+    """ParamsFileError for the first ``--params-file`` of ``args`` unfit for node ``name``.
+
+    Each file must read as YAML, be a mapping of node names to ``{ros__parameters: {...}}``, and
+    have a section for ``name`` or ``/**``, or else for another node of ``PACKAGE_NODES``.
+    """
+    for path in params_files(args):
+        try:
+            data = yaml.safe_load(Path(path).read_text())
+        except OSError as error:
+            raise ParamsFileError(f'params file {path}: cannot read ({error.strerror})') from None
+        except yaml.YAMLError as error:
+            mark = getattr(error, 'problem_mark', None)
+            where = f' at line {mark.line + 1}' if mark is not None else ''
+            problem = getattr(error, 'problem', None) or type(error).__name__
+            raise ParamsFileError(f'params file {path}: YAML error{where}: {problem}') from None
+        if not isinstance(data, dict) or not data:
+            raise ParamsFileError(f'params file {path}: not a mapping of node names to '
+                                  '{ros__parameters: {...}}')
+        for key, section in data.items():
+            if not (isinstance(section, dict) and isinstance(section.get('ros__parameters'),
+                                                               dict)):
+                raise ParamsFileError(f'params file {path}: {key!r} is not a mapping with a '
+                                      'ros__parameters mapping')
+        if not any(_names_node(key, node) for key in data for node in (name, *PACKAGE_NODES)):
+            raise ParamsFileError(f'params file {path}: no section for {name} (nor /**); '
+                                  f'it names {", ".join(map(str, data))}')
+
+
 def run_node(make_node, startup_errors: tuple, name: str, args=None) -> int:
     """Build a node and spin it until Ctrl-C or shutdown; the exit code.
 
-    An error of ``startup_errors`` (the project's own error types: a bad model or workcell) or
-    a parameter rclpy refuses, raised while the node is built, is one line on stderr,
-    ``<name>: error: ...``, and exit code 1. Nothing is caught around ``spin``: a bug in a
-    callback prints its traceback.
+    A params file ``check_params_files`` refuses, ROS arguments rcl refuses, an error of ``startup_errors`` (the project's
+    own error types: a bad model or workcell) or a parameter rclpy refuses (of a wrong type or
+    out of its range), raised while the node is built, is one line on stderr, ``<name>: error:
+    ...``, and exit code 1. Nothing is caught around ``spin``: a bug in a callback prints its
+    traceback.
     """
-    rclpy.init(args=args)
+    try:
+        check_params_files(sys.argv if args is None else args, name)
+    except ParamsFileError as error:
+        print(f'{name}: error: {error}', file=sys.stderr)
+        return 1
+    try:
+        rclpy.init(args=args)
+    except rclpy_implementation.RCLError as error:     # what rcl refuses in --ros-args
+        print(f'{name}: error: {str(error).split(", at ")[0]}', file=sys.stderr)
+        return 1
     node = None
     try:
         try:
