@@ -131,10 +131,10 @@ def check_params_files(args, name: str) -> None:
 def run_node(make_node, startup_errors: tuple, name: str, args=None) -> int:
     """Build a node and spin it until Ctrl-C or shutdown; the exit code.
 
-    A params file ``check_params_files`` refuses, ROS arguments rcl refuses, an error of ``startup_errors`` (the project's
-    own error types: a bad model or workcell) or a parameter rclpy refuses (of a wrong type or
-    out of its range), raised while the node is built, is one line on stderr, ``<name>: error:
-    ...``, and exit code 1. Nothing is caught around ``spin``: a bug in a callback prints its
+    A params file ``check_params_files`` refuses, ROS arguments rcl refuses, an error of
+    ``startup_errors`` (the project's own error types: a bad model or workcell) or a parameter
+    rclpy refuses (of a wrong type or out of its range), raised while the node is built, is one
+    line on stderr, ``<name>: error: ...``, and exit code 1. Nothing is caught around ``spin``: a bug in a callback prints its
     traceback.
     """
     try:

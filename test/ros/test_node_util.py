@@ -23,7 +23,8 @@ PARAMS = {
     'a scalar': ('infer_node\n', 'not a mapping'),
     'empty': ('', 'not a mapping'),
     'no ros__parameters': ('infer_node:\n  seed: 3\n', 'ros__parameters'),
-    'another node': ('other_node:\n  ros__parameters:\n    seed: 3\n', 'no section for infer_node'),
+    'another node': ('other_node:\n  ros__parameters:\n    seed: 3\n',
+                     'no section for infer_node'),
 }
 
 
