@@ -134,8 +134,8 @@ def run_node(make_node, startup_errors: tuple, name: str, args=None) -> int:
     A params file ``check_params_files`` refuses, ROS arguments rcl refuses, an error of
     ``startup_errors`` (the project's own error types: a bad model or workcell) or a parameter
     rclpy refuses (of a wrong type or out of its range), raised while the node is built, is one
-    line on stderr, ``<name>: error: ...``, and exit code 1. Nothing is caught around ``spin``: a bug in a callback prints its
-    traceback.
+    line on stderr, ``<name>: error: ...``, and exit code 1. Nothing is caught around
+    ``spin``: a bug in a callback prints its traceback.
     """
     try:
         check_params_files(sys.argv if args is None else args, name)
