@@ -31,8 +31,10 @@ counts; a complete bag is left untouched.
 """
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import io
+import itertools
 import os
 import struct
 import time
@@ -165,8 +167,7 @@ class _SessionBag:
     """One bag of String topics, written so that a killed writer loses at most one message."""
 
     def __init__(self, path, topics, custom):
-        self.path = Path(path)
-        self.path.mkdir(parents=True)
+        self.path = Path(path)                    # an empty directory, made by the caller
         self.custom = custom
         file = self.path / f'{self.path.name}_0.mcap'
         self.stats = _FileStats(file.name)
@@ -204,42 +205,87 @@ class _SessionBag:
         _write_metadata(self.path, info, durable=True)
         _close_mcap(self.writer, self.stream, info)
 
+    def abandon(self):
+        """Let go of the file after a write error, leaving the bag as a killed recorder does.
+
+        ``recover_bag`` completes it; a partial ``metadata.yaml.tmp`` is removed.
+        """
+        with contextlib.suppress(OSError):        # the error that brought us here, again
+            self.stream.close()
+        with contextlib.suppress(OSError):
+            (self.path / 'metadata.yaml.tmp').unlink(missing_ok=True)
+
 
 class SessionRecorder:
     """Records each session of infer_node as its own bag in ``directory``.
 
     ``topics`` maps the roles of ``ROLES`` to topic names; ``settings`` (str -> str) go to the
     bag's custom_data with the ``assembly_assist.`` prefix. A bag is created at a session's
-    first input, starting with the session's opening prediction, so sessions without input
-    leave no bag. Bags are named ``name`` (default ``session_<date>-<time>``), then
-    ``name_2``, ...
+    first primary action, starting with the session's opening prediction and the inputs before
+    it (held in memory, at most ``MAX_HELD``), so sessions without a primary action leave no
+    bag. Bags are named ``name`` (default ``session_<date>-<time>_<process id>``), then
+    ``name_2``, ..., each directory made exclusively (``mkdir`` fails if it exists), so that
+    any number of recorders share a directory without a clash. ``directory`` is made when the
+    first bag is.
+
+    A write error (OSError: disk full, read-only directory) is raised to the caller after the
+    bag is let go (``_SessionBag.abandon``); the recorder records again from the next session.
     """
+
+    MAX_HELD = 10_000
 
     def __init__(self, directory, topics, settings, name=None):
         self.directory = Path(directory)
         self.name = name
-        self.directory.mkdir(parents=True, exist_ok=True)
         self.topics = {role: topics[role] for role in ROLES}
         self.custom = {CUSTOM + key: str(value) for key, value in settings.items()}
         self.custom.update({CUSTOM + role: name for role, name in self.topics.items()})
         self.bags = []
         self._bag = None
         self._opening = None
+        self._held = []
         encode_string('')           # rosbags builds its CDR code now (0.1 s), not in a callback
 
     def new_session(self, prediction, stamp):
         """Close the current bag; the next session opens with ``prediction``."""
+        self._opening, self._held = (prediction, stamp), []
         self.close()
-        self._opening = (prediction, stamp)
 
     def record(self, role, text, stamp):
         """Record one message of ``role`` (see ROLES) received or published at ``stamp`` ns."""
         if self._bag is None:
-            self._bag = _SessionBag(self._new_path(), self.topics, self.custom)
-            self.bags.append(self._bag.path)
-            if self._opening is not None:
-                self._bag.write('prediction_topic', *self._opening)
-        self._bag.write(role, text, stamp)
+            if role != 'primary_action_topic' and len(self._held) < self.MAX_HELD:
+                self._held.append((role, text, stamp))
+                return
+            held, self._held = self._held, []
+            self._open()
+            for message in ([('prediction_topic', *self._opening)] if self._opening else []):
+                self._write(*message)
+            for message in held:
+                self._write(*message)
+        self._write(role, text, stamp)
+
+    def _open(self):
+        self.directory.mkdir(parents=True, exist_ok=True)
+        path = self._new_path()
+        self.bags.append(path)
+        try:
+            self._bag = _SessionBag(path, self.topics, self.custom)
+        except OSError:
+            self._abandon()
+            raise
+
+    def _write(self, role, text, stamp):
+        try:
+            self._bag.write(role, text, stamp)
+        except OSError:
+            self._abandon()
+            raise
+
+    def _abandon(self):
+        bag, self._bag = self._bag, None
+        if bag is not None:
+            bag.abandon()
 
     def close(self):
         """Close the current bag, if any.
@@ -253,12 +299,15 @@ class SessionRecorder:
             bag.close()
 
     def _new_path(self):
-        stem = self.name or 'session_' + time.strftime('%Y_%m_%d-%H_%M_%S')
-        path, number = self.directory / stem, 1
-        while path.exists():
-            number += 1
-            path = self.directory / f'{stem}_{number}'
-        return path
+        """A new, empty bag directory of its own (made here, exclusively)."""
+        stem = self.name or f'session_{time.strftime("%Y_%m_%d-%H_%M_%S")}_{os.getpid()}'
+        for number in itertools.count(1):
+            path = self.directory / (stem if number == 1 else f'{stem}_{number}')
+            try:
+                path.mkdir()
+                return path
+            except FileExistsError:
+                continue
 
 
 # ----------------------------------------------------------------------------------- reading

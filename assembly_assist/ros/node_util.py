@@ -35,9 +35,24 @@ def qos_profile(spec: dict) -> QoSProfile:
                       durability=DurabilityPolicy[spec['durability'].upper()])
 
 
+# History kept for a burst: a whole session (21 to 40 messages) sent at full speed many times
+# over. Depth is not part of QoS compatibility, so a deeper end still matches a depth-10 one.
+BURST_DEPTH = 1000
+
+
+def deep_qos(spec: dict) -> QoSProfile:
+    """``spec`` with a history of at least BURST_DEPTH: what a burst needs at both ends.
+
+    A reliable writer drops its oldest unacknowledged sample when its history is full, and a
+    reader its oldest untaken one, so both the publisher of a burst (replay, tests, bench) and
+    infer_node's subscriptions of the action topics keep BURST_DEPTH.
+    """
+    return qos_profile(dict(spec, depth=max(spec['depth'], BURST_DEPTH)))
+
+
 def subscriber_qos(spec: dict) -> QoSProfile:
     """QoS for a subscriber of a topic published with ``spec``: deep enough to miss nothing."""
-    return qos_profile(dict(spec, depth=max(spec['depth'], 100)))
+    return deep_qos(spec)
 
 
 @dataclass(frozen=True)
@@ -66,6 +81,34 @@ class Parameter:
                 descriptor.integer_range = [IntegerRange(
                     from_value=int(self.low), to_value=int(self.high), step=1)]
         return descriptor
+
+
+class LogThrottle:
+    """Which repeated warnings to log: each key at most once per ``interval`` s.
+
+    At most ``max_keys`` distinct keys are logged per interval, so that a flood of distinct
+    warnings is bounded too; what is not logged is counted in ``suppressed``.
+    """
+
+    def __init__(self, interval: float, max_keys: int = 100):
+        self.interval = interval
+        self.max_keys = max_keys
+        self.suppressed = 0
+        self._logged: dict = {}
+
+    def allow(self, key, now: float) -> bool:
+        """Whether to log the warning ``key`` at ``now`` (s, a monotonic clock)."""
+        last = self._logged.get(key)
+        if last is not None and now - last < self.interval:
+            self.suppressed += 1
+            return False
+        if last is None and len(self._logged) >= self.max_keys:
+            self._logged = {k: t for k, t in self._logged.items() if now - t < self.interval}
+            if len(self._logged) >= self.max_keys:
+                self.suppressed += 1
+                return False
+        self._logged[key] = now
+        return True
 
 
 def declare_parameters(node, table: dict) -> dict:

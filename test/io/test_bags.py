@@ -3,11 +3,13 @@ import os
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
+import random  # noqa: E402
 import signal  # noqa: E402
 import struct  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import textwrap  # noqa: E402
+import time  # noqa: E402
 
 import pytest  # noqa: E402
 import yaml  # noqa: E402
@@ -132,6 +134,8 @@ if sys.argv[2] == 'idle':                  # killed while waiting for the next i
         print(token, flush=True)
     time.sleep(60)
 else:                                      # killed while writing, anywhere in a message
+    recorder.record('primary_action_topic', 'cl', time.time_ns())
+    print(recorder.bags[0].name, flush=True)
     for number in range(10**9):
         recorder.record('secondary_action_topic', f'sf{number % 2 + 1}', time.time_ns())
         print(number, flush=True)
@@ -186,8 +190,122 @@ def test_recorder_killed_while_writing_loses_at_most_that_message(tmp_path):
     report = recover_bag(bag)
     assert report.recovered and report.messages == len(before) >= 1 + len(printed)
     texts = check_complete(bag, report.messages)
-    assert texts[0] == (PREDICTION, 'NOOP')
-    assert texts[1:] == [(SECONDARY, f'sf{n % 2 + 1}') for n in range(len(texts) - 1)]
+    assert texts[:2] == [(PREDICTION, 'NOOP'), (PRIMARY, 'cl')]
+    assert texts[2:] == [(SECONDARY, f'sf{n % 2 + 1}') for n in range(len(texts) - 2)]
+
+
+def test_every_bag_left_by_many_kills_at_random_points_recovers_whole(tmp_path):
+    """SIGKILL a recorder at a random point of a session, 20 times into one directory: every
+    fourth kill at any time after the process starts (start-up, bag creation, the opening
+    metadata.yaml), the others at a random point of the writing. Every bag recovers to every
+    message written before the kill (at most one more, the one being written), readable by
+    rosbags, with the right message_count and no metadata.yaml.tmp left behind."""
+    rng = random.Random(8)
+    written = {}                                          # bag name -> secondaries written
+    for kill in range(20):
+        proc = subprocess.Popen([sys.executable, '-c', textwrap.dedent(RECORDER), str(tmp_path),
+                                 'busy'], stdout=subprocess.PIPE, text=True,
+                                start_new_session=True)
+        first = []
+        try:
+            if kill % 4 == 3:
+                time.sleep(rng.uniform(0.2, 1.2))
+            else:
+                first.append(proc.stdout.readline())      # the bag exists, 'cl' recorded
+                time.sleep(rng.uniform(0, 0.05))
+        finally:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+            lines = [line.strip() for line in first + list(proc.stdout)]   # all it printed
+            proc.stdout.close()
+        if kill % 4 != 3:
+            assert lines
+        if lines:
+            written[lines[0]] = len(lines) - 1
+    bags = sorted(tmp_path.iterdir())
+    assert set(written) <= {bag.name for bag in bags} and len(written) >= 15
+    for report in recover_unfinished(tmp_path):
+        assert report.recovered and not report.error, report
+    assert not list(tmp_path.rglob('*.tmp')) and not list(tmp_path.rglob('*.recovering'))
+    for bag in bags:
+        if not list(bag.glob('*.mcap')):                  # killed right after its mkdir
+            assert bag.name not in written and not list(bag.iterdir())
+            continue
+        count = yaml.safe_load((bag / 'metadata.yaml').read_text())[
+            'rosbag2_bagfile_information']['message_count']
+        texts = check_complete(bag, count)
+        assert texts[:2] == [(PREDICTION, 'NOOP'), (PRIMARY, 'cl')][:len(texts)]
+        assert texts[2:] == [(SECONDARY, f'sf{n % 2 + 1}') for n in range(len(texts) - 2)]
+        if bag.name in written:
+            assert len(texts) - 2 in (written[bag.name], written[bag.name] + 1), bag.name
+
+
+def test_recorders_sharing_a_directory_never_pick_the_same_bag(tmp_path):
+    recorders = [SessionRecorder(tmp_path, TOPICS, {'task': 'shelf_game'}, name='same')
+                 for _ in range(3)]
+    for session in range(4):
+        for recorder in recorders:
+            recorder.new_session('NOOP', 1000)
+            recorder.record('primary_action_topic', 'cl', 2000 + session)
+    for recorder in recorders:
+        recorder.close()
+    bags = [bag for recorder in recorders for bag in recorder.bags]
+    assert len(set(bags)) == 12 and len(list(tmp_path.iterdir())) == 12
+    for bag in bags:
+        check_complete(bag, 2)
+
+
+def test_a_session_without_a_primary_action_makes_no_bag(tmp_path):
+    recorder = SessionRecorder(tmp_path / 'bags', TOPICS, {'task': 'shelf_game'})
+    recorder.new_session('NOOP', 1000)
+    recorder.record('secondary_action_topic', 'lr_left', 2000)
+    recorder.new_session('long_column', 3000)
+    assert recorder.bags == [] and not (tmp_path / 'bags').exists()
+    recorder.record('secondary_action_topic', 'lr_left', 4000)
+    recorder.record('primary_action_topic', 'cl', 5000)
+    recorder.close()
+    [bag] = recorder.bags
+    assert check_complete(bag, 3) == [(PREDICTION, 'long_column'), (SECONDARY, 'lr_left'),
+                                      (PRIMARY, 'cl')]
+
+
+def test_a_write_error_lets_the_bag_go_and_the_next_session_records(tmp_path, monkeypatch):
+    recorder = SessionRecorder(tmp_path, TOPICS, {'task': 'shelf_game'})
+    recorder.new_session('NOOP', 1000)
+    recorder.record('primary_action_topic', 'cl', 2000)
+
+    def full(*args, **kwargs):
+        raise OSError(28, 'No space left on device')
+    with monkeypatch.context() as patch:
+        patch.setattr(McapWriter, 'add_message', full)
+        with pytest.raises(OSError, match='No space'):
+            recorder.record('primary_action_topic', 'cr', 3000)
+        recorder.new_session('NOOP', 4000)              # nothing left to close
+        with pytest.raises(OSError, match='No space'):
+            recorder.record('primary_action_topic', 'cl', 5000)
+    recorder.record('primary_action_topic', 'cr', 6000)   # the disk has room again
+    recorder.close()
+    first, second, third = recorder.bags
+    assert recover_bag(first).messages == 2 and recover_bag(second).messages == 0
+    assert check_complete(third, 2) == [(PREDICTION, 'NOOP'), (PRIMARY, 'cr')]
+
+
+def test_a_read_only_directory_is_an_os_error_then_recording_resumes(tmp_path):
+    directory = tmp_path / 'ro'
+    directory.mkdir()
+    directory.chmod(0o500)
+    recorder = SessionRecorder(directory, TOPICS, {'task': 'shelf_game'})
+    recorder.new_session('NOOP', 1000)
+    try:
+        if os.geteuid() != 0:                     # root writes anyway
+            with pytest.raises(PermissionError):
+                recorder.record('primary_action_topic', 'cl', 2000)
+    finally:
+        directory.chmod(0o700)
+    recorder.new_session('NOOP', 3000)
+    recorder.record('primary_action_topic', 'cl', 4000)
+    recorder.close()
+    check_complete(recorder.bags[-1], 2)
 
 
 def test_ctrl_c_while_closing_leaves_a_bag_to_recover(tmp_path, monkeypatch):
