@@ -7,6 +7,12 @@ after every input, offers the reset service, records each session as a rosbag2 b
 ``record_dir`` is set (completing at start the bags a killed node left there), and lets
 ``confidence_threshold`` and ``assume_prediction_accepted`` change live (``ros2 param set``);
 the other parameters are read-only.
+
+Inputs of both action topics are taken in the order they were sent: held ``reorder_window`` s
+and released by source timestamp (``method.arrival.ArrivalOrder``); the subscriptions keep a
+deep history (``node_util.BURST_DEPTH``) so that a burst is not dropped, and what the middleware
+dropped anyway is counted from the publication sequence numbers (``SequenceGaps``) and reported
+in the diagnostics, as are the recording state and the warnings not logged (``LogThrottle``).
 """
 from __future__ import annotations
 
@@ -16,25 +22,35 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException
 from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from assembly_assist.interfaces import QOS, RESET_SERVICE, TOPICS
+from assembly_assist.interfaces import ACTION_QOS, QOS, RESET_SERVICE, TOPICS
 from assembly_assist.io.bags import SessionRecorder, recover_unfinished
 from assembly_assist.io.model_file import ModelError, load_model
 from assembly_assist.io.resources import SHELF_GAME_MODEL, bundled_path
+from assembly_assist.method.arrival import ArrivalOrder, SequenceGaps
 from assembly_assist.method.session import (
-    MAX_CHARS,
     PRIMARY,
     SECONDARY,
     OnlineSession,
     SessionError,
 )
-from assembly_assist.ros.node_util import Parameter, declare_parameters, qos_profile, run_node
+from assembly_assist.ros.node_util import (
+    BURST_DEPTH,
+    LogThrottle,
+    Parameter,
+    declare_parameters,
+    deep_qos,
+    qos_profile,
+    run_node,
+)
 
-MAX_LOGGED = 100         # distinct rejections logged per session; the rest are only counted
+LOG_INTERVAL = 10.0      # s: a repeated warning is logged once per interval, then only counted
+MAX_LOGGED = 100         # distinct warnings logged per interval; the rest are only counted
 ROLES = {PRIMARY: 'primary_action_topic', SECONDARY: 'secondary_action_topic'}
 
 PARAMETERS = {
@@ -51,6 +67,9 @@ PARAMETERS = {
                                 'recording)'),
     'seed': Parameter(0, 'seed of the random tie-breaks (same seed and inputs, same predictions)',
                       low=0, high=2**31 - 1),
+    'reorder_window': Parameter(0.02, 'hold each action this long (s) to take both action '
+                                      'topics in the order sent (0 = take on arrival)',
+                                low=0.0, high=1.0),
     **{key: Parameter(name, f'topic name ({key.replace("_topic", "").replace("_", " ")})')
        for key, name in TOPICS.items()},
     'reset_service': Parameter(RESET_SERVICE, 'std_srvs/Trigger service that starts a new person'),
@@ -67,40 +86,72 @@ class InferNode(Node):
         self.session = OnlineSession(model, 'two-stage', p['seed'],
                                      p['assume_prediction_accepted'], p['confidence_threshold'])
         self.topics = {key: p[key] for key in TOPICS}
+        self.throttle = LogThrottle(LOG_INTERVAL, MAX_LOGGED)
         self.recorder = None
+        self.recording = 'off'                # 'on', 'off' or 'paused until the next session'
+        self.recording_error = ''             # the last write error, if any
+        self.recording_errors = 0
         if p['record_dir']:
             self._recover(p['record_dir'])
             self.recorder = SessionRecorder(p['record_dir'], self.topics, {
                 'task': model.task.name, 'model': p['model'], 'seed': p['seed'],
                 'assume_prediction_accepted': str(p['assume_prediction_accepted']).lower(),
                 'confidence_threshold': p['confidence_threshold']})
-        self._logged = set()
+        self.arrival = ArrivalOrder(round(p['reorder_window'] * 1e9), BURST_DEPTH)
+        self.gaps = {kind: SequenceGaps() for kind in ROLES}
+        self.lost_reported = {kind: 0 for kind in ROLES}
         self.prediction_pub = self.create_publisher(
             String, p['prediction_topic'], qos_profile(QOS['prediction_topic']))
         self.status_pub = self.create_publisher(
-            DiagnosticStatus, p['status_topic'], qos_profile(QOS['status_topic']))
-        # Created first, so that when both are waiting, a secondary action is taken first.
-        self.create_subscription(String, p['secondary_action_topic'],
-                                 lambda msg: self.on_action(msg, SECONDARY),
-                                 qos_profile(QOS['secondary_action_topic']))
-        self.create_subscription(String, p['primary_action_topic'],
-                                 lambda msg: self.on_action(msg, PRIMARY),
-                                 qos_profile(QOS['primary_action_topic']))
-        self.create_service(Trigger, p['reset_service'], self.on_reset)
+            DiagnosticStatus, p['status_topic'], deep_qos(QOS['status_topic']))
+        for kind, key in ROLES.items():
+            self.create_subscription(
+                String, p[key], lambda msg, info, kind=kind: self.on_message(msg, info, kind),
+                deep_qos(QOS[key]), event_callbacks=SubscriptionEventCallbacks(
+                    message_lost=lambda event, kind=kind: self.on_lost(event, kind)))
+        self.release_timer = self.create_timer(max(p['reorder_window'] / 4, 1e-3),
+                                               self.on_release_timer)
+        self.release_timer.cancel()
+        self.create_service(Trigger, p['reset_service'], self.on_reset,
+                            qos_profile=deep_qos(ACTION_QOS))
         self.add_on_set_parameters_callback(self.on_set_parameters)
         self._publish(time.perf_counter())
         self._new_session()
         self.get_logger().info(
             f"model {p['model']} (task {model.task.name}); first prediction "
-            f'{self.session.text!r}; recording {p["record_dir"] or "off"}')
+            f'{self.session.text!r}; recording {p["record_dir"] or "off"}; reorder window '
+            f"{p['reorder_window']:g} s")
 
-    def on_action(self, msg: String, kind: str) -> None:
+    def on_message(self, msg: String, info: dict, kind: str) -> None:
+        """An action arrived: count what it shows lost, hold it; take the ones now due."""
+        self.gaps[kind].add(info.get('publication_sequence_number'))
+        due = self.arrival.push((msg.data, kind), info['source_timestamp'],
+                                info['received_timestamp'])
+        self._take(due)
+        if len(self.arrival) and self.release_timer.is_canceled():
+            self.release_timer.reset()
+
+    def on_release_timer(self) -> None:
+        """Take the held actions whose window has passed."""
+        self._take(self.arrival.due(time.time_ns()))
+        if not len(self.arrival):
+            self.release_timer.cancel()
+
+    def on_lost(self, event, kind: str) -> None:
+        """The middleware reports messages of a topic lost (its own, coarser count)."""
+        self.lost_reported[kind] = event.total_count
+
+    def _take(self, inputs) -> None:
+        for text, kind in inputs:
+            self.on_action(text, kind)
+
+    def on_action(self, text: str, kind: str) -> None:
         """An action was performed: add it; after a primary action, publish the next step."""
         start, stamp = time.perf_counter(), time.time_ns()
         try:
-            accepted = self.session.add(msg.data, kind)
+            accepted = self.session.add(text, kind)
         except SessionError as error:
-            self._rejected(ROLES[kind], msg.data, error, start)
+            self._rejected(ROLES[kind], text, error, start)
             return
         # Recorded before the prediction goes out: whoever sees the prediction may stop the node
         # (Ctrl-C) and still finds the action in the bag.
@@ -112,19 +163,21 @@ class InferNode(Node):
             return
         self._publish(start)
         if accepted.completed:
-            self.get_logger().info(f'task complete; session {self.session.number} starts')
+            self._info_throttled('complete', f'task complete; session {self.session.number} '
+                                             'starts')
             self._new_session()
         else:
             self._record('record', 'prediction_topic', self.session.text, time.time_ns())
 
     def on_reset(self, request, response):
-        """End the session and start a new person."""
+        """End the session (after the actions sent before the reset) and start a new person."""
+        self._take(self.arrival.flush())
         self.session.reset()
         self._publish(time.perf_counter())
         self._new_session()
         response.success = True
         response.message = f'session {self.session.number} started'
-        self.get_logger().info(response.message)
+        self._info_throttled('reset', response.message)
         return response
 
     def on_set_parameters(self, parameters) -> SetParametersResult:
@@ -148,19 +201,27 @@ class InferNode(Node):
 
     def _recover(self, record_dir: str) -> None:
         """Complete the bags that a node killed while recording left in ``record_dir``."""
-        for report in recover_unfinished(record_dir):
+        try:
+            reports = recover_unfinished(record_dir)
+        except OSError as error:
+            self.get_logger().warning(f'cannot look for unfinished bags in {record_dir}: '
+                                      f'{error}')
+            return
+        for report in reports:
             if report.error:
                 self.get_logger().warning(str(report))
             else:
                 self.get_logger().info(str(report))
 
     def destroy_node(self):
-        """Finish the current bag, then destroy the node."""
+        """Take the held actions, finish the current bag, then destroy the node."""
+        self._take(self.arrival.flush())
         self._record('close')
         super().destroy_node()
 
     def _new_session(self) -> None:
-        self._logged.clear()
+        if self.recorder is not None:
+            self.recording = 'on'             # retried with every session
         self._record('new_session', self.session.text, time.time_ns())
 
     def _publish(self, start: float) -> None:
@@ -181,6 +242,16 @@ class InferNode(Node):
             'explained': str(prediction.explained).lower(),
             'rejected': sum(self.session.rejected.values()),
             **{f'rejected_{r}': n for r, n in self.session.rejected.items()},
+            'reordered': self.arrival.reordered,
+            'late': self.arrival.late,
+            'held': len(self.arrival),
+            'lost': sum(gaps.lost for gaps in self.gaps.values()),
+            **{f'lost_{kind}': gaps.lost for kind, gaps in self.gaps.items()},
+            'lost_reported': sum(self.lost_reported.values()),
+            'recording': self.recording,
+            'recording_error': self.recording_error,
+            'recording_errors': self.recording_errors,
+            'log_suppressed': self.throttle.suppressed,
             'latency_ms': f'{1e3 * (time.perf_counter() - start):.4f}',
         }
         return DiagnosticStatus(level=level, name=self.get_name(), message=message,
@@ -188,25 +259,36 @@ class InferNode(Node):
                                         for k, v in values.items()])
 
     def _rejected(self, role: str, text: str, error: SessionError, start: float) -> None:
-        key = (role, error.reason, text[:MAX_CHARS])
-        if key not in self._logged and len(self._logged) < MAX_LOGGED:
-            self._logged.add(key)
-            shown = text if len(text) <= 40 else f'{text[:40]}... ({len(text)} chars)'
-            note = ('; further rejections in this session are only counted'
-                    if len(self._logged) == MAX_LOGGED else '')
-            self.get_logger().warning(f'ignored {shown!r} on {self.topics[role]}: {error}{note}')
+        shown = text if len(text) <= 40 else f'{text[:40]}... ({len(text)} chars)'
+        if self.throttle.allow((role, error.reason, text[:80]), time.monotonic()):
+            self.get_logger().warning(
+                f'ignored {shown!r} on {self.topics[role]}: {error} (the same is logged once '
+                f'per {LOG_INTERVAL:g} s, and at most {MAX_LOGGED} different ones)')
         self.status_pub.publish(
             self._status(start, DiagnosticStatus.WARN, f'rejected ({error.reason}): {error}'))
 
+    def _info_throttled(self, key: str, text: str) -> None:
+        if self.throttle.allow(key, time.monotonic()):
+            self.get_logger().info(text)
+
     def _record(self, method: str, *args) -> None:
-        """Call SessionRecorder.<method>(*args) if recording; a write error stops recording."""
-        if self.recorder is None:
+        """Call SessionRecorder.<method>(*args) if this session is recorded.
+
+        A write error pauses recording until the next session (the node goes on predicting);
+        the diagnostics' ``recording`` says why.
+        """
+        if self.recorder is None or (method == 'record' and self.recording != 'on'):
             return
         try:
             getattr(self.recorder, method)(*args)
         except OSError as error:
-            self.get_logger().error(f'recording stopped: {error}')
-            self.recorder = None
+            self.recording_errors += 1
+            self.recording_error = str(error)
+            if method == 'record':          # a failed close does not keep the next one out
+                self.recording = 'paused until the next session'
+            if self.throttle.allow('recording', time.monotonic()):
+                self.get_logger().error(f'recording: {error}; this session is not recorded '
+                                        'from here on, the next one will be')
 
 
 def main(args=None) -> int:
