@@ -1,12 +1,16 @@
 """Inputs put back in the order they were sent, and counted when lost (the ROS shell feeds them).
 
 The two action topics have no common order in DDS: a secondary action published right after a
-primary one may be taken first. ``ArrivalOrder`` holds each input for a short window after it
-arrived and releases inputs in the order of their source timestamps (the publisher's clock),
-so that inputs sent less than a window apart are taken in send order; the window is bounded in
-time and in count (``capacity``: when full, the oldest is released at once). An input that
-arrives after a later-sent one was already released cannot be put back and is taken at once
-(counted ``late``). With a window of 0, every input is taken on arrival.
+primary one may be taken first. ``ArrivalOrder`` holds inputs and releases them in the order of
+their source timestamps (the publisher's clock). Each topic delivers its messages in the order
+they were sent (DDS keeps a publisher's order), so an input sent at S is safe to release once
+every topic has delivered one sent at S or later (its watermark); an input still waiting when
+the topics fall silent is released ``window`` after it arrived, by ``tick``, called
+periodically, which releases nothing while inputs keep coming (they may still be queued in the
+middleware, and are taken first). The number held is bounded (``capacity``: when full, the
+oldest is released at once). An input that arrives after a later-sent one was released cannot
+be put back and is taken at once (counted ``late``). With a window of 0, every input is taken
+on arrival.
 
 ``SequenceGaps`` counts what the middleware dropped, from the publication sequence numbers of
 one topic (consecutive per publisher); see its docstring for what it can and cannot see.
@@ -31,18 +35,23 @@ class ArrivalOrder:
 
     Parameters
     ----------
+    kinds : tuple
+        The topics (any hashable names) whose watermarks release inputs.
     window_ns : int
-        How long an input is held after it arrived (0: released on arrival).
+        How long an input is held after it arrived at most, once input stops (0: released on
+        arrival).
     capacity : int
         At most this many inputs are held; one more releases the oldest at once.
     """
 
-    def __init__(self, window_ns: int, capacity: int):
+    def __init__(self, kinds: tuple, window_ns: int, capacity: int):
         if window_ns < 0 or capacity < 1:
             raise ValueError(f'window {window_ns} ns and capacity {capacity}: '
                              'use a window >= 0 and a capacity >= 1')
         self.window_ns = window_ns
         self.capacity = capacity
+        self._watermark = dict.fromkeys(kinds, -1)
+        self._pushed = False
         self._held: list[_Held] = []
         self._numbers = itertools.count()
         self._released_stamp: int | None = None
@@ -53,34 +62,39 @@ class ArrivalOrder:
     def __len__(self) -> int:
         return len(self._held)
 
-    def push(self, item, stamp: int, arrival: int) -> list:
-        """Hold ``item`` sent at ``stamp`` and arrived at ``arrival`` (ns); what is due now."""
+    def push(self, item, kind, stamp: int, arrival: int) -> list:
+        """Hold ``item`` of topic ``kind`` sent at ``stamp`` (ns); what is due now, in order.
+
+        ``arrival`` (ns) is when it arrived, for ``tick``.
+        """
+        self._pushed = True
+        self._watermark[kind] = max(self._watermark[kind], stamp)
         if self._released_stamp is not None and stamp < self._released_stamp:
             self.late += 1
             return [item]
         heapq.heappush(self._held, _Held(stamp, next(self._numbers), arrival, item))
-        due = self.due(arrival)
+        due = self._release(min(self._watermark.values()))
+        if self.window_ns == 0:
+            due += self.flush()
         while len(self._held) > self.capacity:
             due += self._release(self._held[0].stamp)
         return due
 
-    def due(self, now: int) -> list:
-        """The held inputs due at ``now`` (ns), in send order.
+    def tick(self, now: int) -> list:
+        """The held inputs due at ``now`` (ns, the arrival clock), in send order.
 
-        Inputs held for a whole window are due, and with them every input sent before them.
+        Called periodically. Nothing is due if an input was pushed since the last tick;
+        otherwise the inputs held for a whole window are, and every input sent before them.
         """
+        if self._pushed:
+            self._pushed = False
+            return []
         ready = [held.stamp for held in self._held if held.arrival + self.window_ns <= now]
         return self._release(max(ready)) if ready else []
 
     def flush(self) -> list:
         """Every held input, in send order (before a reset, or when the node stops)."""
         return self._release(max(held.stamp for held in self._held)) if self._held else []
-
-    def next_due(self) -> int | None:
-        """When (ns, the arrival clock) the next held input is due; None when none is held."""
-        if not self._held:
-            return None
-        return min(held.arrival for held in self._held) + self.window_ns
 
     def _release(self, stamp: int) -> list:
         released = []

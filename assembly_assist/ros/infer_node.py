@@ -97,7 +97,8 @@ class InferNode(Node):
                 'task': model.task.name, 'model': p['model'], 'seed': p['seed'],
                 'assume_prediction_accepted': str(p['assume_prediction_accepted']).lower(),
                 'confidence_threshold': p['confidence_threshold']})
-        self.arrival = ArrivalOrder(round(p['reorder_window'] * 1e9), BURST_DEPTH)
+        window = round(p['reorder_window'] * 1e9)
+        self.arrival = ArrivalOrder(tuple(ROLES), window, BURST_DEPTH)
         self.gaps = {kind: SequenceGaps() for kind in ROLES}
         self.lost_reported = {kind: 0 for kind in ROLES}
         self.prediction_pub = self.create_publisher(
@@ -125,7 +126,7 @@ class InferNode(Node):
     def on_message(self, msg: String, info: dict, kind: str) -> None:
         """An action arrived: count what it shows lost, hold it; take the ones now due."""
         self.gaps[kind].add(info.get('publication_sequence_number'))
-        due = self.arrival.push((msg.data, kind), info['source_timestamp'],
+        due = self.arrival.push((msg.data, kind), kind, info['source_timestamp'],
                                 info['received_timestamp'])
         self._take(due)
         if len(self.arrival) and self.release_timer.is_canceled():
@@ -133,7 +134,7 @@ class InferNode(Node):
 
     def on_release_timer(self) -> None:
         """Take the held actions whose window has passed."""
-        self._take(self.arrival.due(time.time_ns()))
+        self._take(self.arrival.tick(time.time_ns()))
         if not len(self.arrival):
             self.release_timer.cancel()
 

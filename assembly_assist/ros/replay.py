@@ -2,10 +2,12 @@
 
 What ``ros2 bag play`` does on a full ROS install: the messages go out in recorded order with
 their recorded spacing divided by R, serialized as recorded (CDR, published raw with rclpy),
-with the topics' QoS of INTERFACES.md. By default only the action topics are played (not the
-recorded predictions), so that a live infer_node answers. Bags of infer_node (MCAP, also cut
-short by a crash) and of ``ros2 bag record`` (MCAP or sqlite3) are accepted; BAG may also be a
-folder of bags, played one after the other (the timing restarts with each bag).
+with the topics' QoS of INTERFACES.md and a history of ``node_util.BURST_DEPTH``, so that a bag
+played at any rate arrives whole at a subscriber as deep (infer_node's). By default only the
+action topics are played (not the recorded predictions), so that a live infer_node answers.
+Bags of infer_node (MCAP, also cut short by a crash) and of ``ros2 bag record`` (MCAP or
+sqlite3) are accepted; BAG may also be a folder of bags, played one after the other (the
+timing restarts with each bag).
 """
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import time
 
 from assembly_assist.interfaces import INPUT_KEYS, TOPICS, qos_of_topic
 from assembly_assist.io.bags import CUSTOM, BagError, bag_custom_data, bag_messages, find_bags
-from assembly_assist.ros.node_util import qos_profile
+from assembly_assist.ros.node_util import deep_qos
 from assembly_assist.ros.processes import keep_ros_local
 
 DISCOVERY_TIMEOUT = 10.0     # s to wait for a subscriber of every played topic
@@ -44,7 +46,7 @@ def play(node, bags, rate=1.0, wait=DISCOVERY_TIMEOUT, log=print):
     for topic, msgtype, _, _ in (m for messages in bags for m in messages):
         if topic not in publishers:
             publishers[topic] = node.create_publisher(message_class(msgtype), topic,
-                                                      qos_profile(qos_of_topic(topic)))
+                                                      deep_qos(qos_of_topic(topic)))
     deadline = time.monotonic() + wait
     while (any(p.get_subscription_count() == 0 for p in publishers.values())
            and time.monotonic() < deadline):

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from assembly_assist.interfaces import ACTION_QOS, LATCHED_QOS, RESET_SERVICE, TOPICS
-from assembly_assist.ros.node_util import qos_profile, subscriber_qos
+from assembly_assist.ros.node_util import deep_qos, subscriber_qos
 from assembly_assist.ros.processes import local_ros_env, start_process, stop_process
 
 
@@ -64,7 +64,11 @@ class NodeProcess:
 
 
 class Probe:
-    """A DDS participant of the test: publishes actions, collects predictions and statuses."""
+    """A DDS participant of the test: publishes actions, collects predictions and statuses.
+
+    It publishes with a deep history (``node_util.deep_qos``), as a burst must; each status is
+    the dict of its values, its ``message`` and its ``name`` (the node's).
+    """
 
     def __init__(self, domain_id):
         import rclpy
@@ -84,7 +88,8 @@ class Probe:
                                       subscriber_qos(LATCHED_QOS))
         self.node.create_subscription(DiagnosticStatus, TOPICS['status_topic'],
                                       lambda m: self.statuses.append(
-                                          {v.key: v.value for v in m.values}),
+                                          {'message': m.message, 'name': m.name,
+                                           **{v.key: v.value for v in m.values}}),
                                       subscriber_qos(ACTION_QOS))
         self.publishers = {}
 
@@ -100,7 +105,7 @@ class Probe:
     def publisher(self, key):
         if key not in self.publishers:
             self.publishers[key] = self.node.create_publisher(
-                self.String, TOPICS[key], qos_profile(ACTION_QOS))
+                self.String, TOPICS[key], deep_qos(ACTION_QOS))
         return self.publishers[key]
 
     def wait_matched(self, key, timeout=15.0):
@@ -117,7 +122,7 @@ class Probe:
         after a primary action); ``once``: a fresh publisher, like ``ros2 topic pub --once``."""
         predictions, statuses = len(self.predictions), len(self.statuses)
         publisher = self.node.create_publisher(self.String, TOPICS[key],
-                                               qos_profile(ACTION_QOS)) if once else None
+                                               deep_qos(ACTION_QOS)) if once else None
         try:
             if once:
                 assert self.spin_until(lambda: publisher.get_subscription_count() > 0, timeout)

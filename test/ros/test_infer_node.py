@@ -14,7 +14,7 @@ from mcap.reader import SeekingReader, make_reader
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from assembly_assist.interfaces import TOPICS  # noqa: E402
+from assembly_assist.interfaces import ACTION_QOS, TOPICS  # noqa: E402
 from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
 from assembly_assist.io.session_bags import read_session_bags  # noqa: E402
 from assembly_assist.method.session import OnlineSession  # noqa: E402
@@ -122,7 +122,10 @@ def test_flood_keeps_the_node_up_bounded_and_its_bag_right(start_node, probe, mo
     assert node.proc.poll() is None
     assert node.rss_kb() - rss_before < 30_000, 'memory grew under the flood'
     last = {k: int(v) for k, v in probe.statuses[-1].items() if k.startswith('rejected_')}
-    assert sum(last.values()) == int(probe.statuses[-1]['rejected']) <= 10000
+    # Every message of the flood is rejected or counted lost: nothing is dropped silently.
+    lost = int(probe.statuses[-1]['lost'])
+    assert sum(last.values()) == int(probe.statuses[-1]['rejected'])
+    assert sum(last.values()) + lost == 10000, (last, lost, probe.statuses[-1])
     assert all(last[f'rejected_{r}'] > 0 for r in ('repeated', 'undeclared', 'malformed',
                                                     'wrong_topic')), last
     send(probe, task, ['cr'])
@@ -167,7 +170,8 @@ def test_sigkill_mid_session_leaves_a_bag_to_train_on(start_node, probe, model, 
     # A node started on the same record_dir completes the killed node's bag first.
     again = start_node('--ros-args', '-p', f'model:={model_path}',
                        '-p', f'record_dir:={tmp_path / "bags"}')
-    assert probe.spin_until(lambda: 'recovered' in again.output(), 20), again.output()
+    assert probe.spin_until(lambda: 'recovered' in again.output()
+                            and 'first prediction' in again.output(), 20), again.output()
     assert again.stop() == 0
     [bag] = (tmp_path / 'bags').iterdir()
     with (bag / f'{bag.name}_0.mcap').open('rb') as stream:
@@ -219,26 +223,32 @@ def write_rosbag2(path, task, tokens, storage):
     return path
 
 
-@pytest.mark.parametrize('source', ['sqlite3', 'bundled-mcap'])
+@pytest.mark.parametrize('source', ['sqlite3', 'bundled-mcap', 'burst'])
 def test_replayed_bag_gets_the_offline_predictions(source, start_node, probe, model, model_path,
                                                    held_out, task, tmp_path):
     if source == 'sqlite3':
         bag, rate = write_rosbag2(tmp_path / 'bag', task, held_out.tokens,
                                   StoragePlugin.SQLITE3), 1.0
-    else:
-        bag, rate = ROOT / 'data/sessions/shelf_game_13433', 20.0
+    else:                             # 'burst': 21 messages in about 1 ms (cl, cr once lost)
+        bag, rate = ROOT / 'data/sessions/shelf_game_13433', 4000.0 if source == 'burst' else 20.0
     assert read_session_bags(bag, task)[0].tokens == held_out.tokens
-    node = start_node('--ros-args', '-p', f'model:={model_path}')
+    node = start_node('--ros-args', '-p', f'model:={model_path}',
+                      '-p', f'record_dir:={tmp_path / "recorded"}')
     started(probe)
+    before = len(probe.statuses)
     result = subprocess.run([sys.executable, '-m', 'assembly_assist.cli.main', 'replay', str(bag),
                              '--rate', str(rate)], env=node_env(DOMAIN_ID), timeout=60,
                             capture_output=True, text=True, start_new_session=True)
     assert result.returncode == 0, result.stderr
     assert 'published 21 messages' in result.stdout
     expected = offline_texts(model, held_out.tokens)
-    assert probe.spin_until(lambda: len(probe.predictions) >= len(expected))
-    assert probe.predictions == expected
+    live = statuses_of(probe, before + len(held_out.tokens))[before:]     # one per input
+    assert [s['prediction'] for s in live if not s['message'].startswith('secondary')] == \
+        expected[1:]
+    assert probe.statuses[-1]['lost'] == '0' and probe.statuses[-1]['rejected'] == '0'
     assert node.stop() == 0
+    [demo] = read_session_bags(tmp_path / 'recorded', task)     # every message recorded
+    assert demo.tokens == held_out.tokens
 
 
 
@@ -306,3 +316,153 @@ def test_a_parameter_out_of_its_range_stops_the_node_with_one_line(parameter, mo
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('infer_node: error: '), result.stderr
     assert parameter.split(':=')[0] in lines[0]
+
+
+def statuses_of(probe, count, timeout=30.0):
+    """Spin until the probe has ``count`` statuses; them."""
+    assert probe.spin_until(lambda: len(probe.statuses) >= count, timeout), \
+        f'{len(probe.statuses)} of {count} statuses'
+    return probe.statuses[:count]
+
+
+def spaced(probe, messages, spacing):
+    """Publish [(key, text)] ``spacing`` s apart (busy-waiting, for sub-millisecond gaps)."""
+    for index, (key, text) in enumerate(messages):
+        if index:
+            due = time.perf_counter() + spacing
+            while time.perf_counter() < due:
+                pass
+        probe.publish(key, text)
+
+
+def reordered_in(probe, spacing, tries):
+    """Send secondary, primary, secondary ``spacing`` s apart ``tries`` times (a reset between
+    tries); in how many tries the node did not take them in that order."""
+    wrong = 0
+    for _ in range(tries):
+        assert probe.reset().success
+        assert settle(probe, quiet=0.1)
+        before = len(probe.statuses)
+        spaced(probe, [('secondary_action_topic', 'lr_left'), ('primary_action_topic', 'cl'),
+                       ('secondary_action_topic', 'sm_left')], spacing)
+        taken = [s['message'] for s in statuses_of(probe, before + 3)[before:]]
+        wrong += taken[0] != "secondary action 'lr_left' added to the step" or \
+            taken[2] != "secondary action 'sm_left' added to the step"
+    return wrong
+
+
+@pytest.mark.parametrize('spacing', [0.0005, 0.001, 0.002])
+def test_inputs_sent_a_millisecond_apart_are_taken_in_send_order(spacing, start_node, probe,
+                                                                  model_path):
+    node = start_node('--ros-args', '-p', f'model:={model_path}', '--log-level', 'warn')
+    started(probe, 'primary_action_topic', 'secondary_action_topic')
+    assert reordered_in(probe, spacing, 30) == 0
+    assert probe.statuses[-1]['late'] == '0' and probe.statuses[-1]['lost'] == '0'
+    assert node.stop() == 0
+
+
+def test_whole_demonstrations_sent_a_millisecond_apart_give_the_offline_predictions(
+        start_node, probe, model, model_path, demos, task):
+    node = start_node('--ros-args', '-p', f'model:={model_path}', '--log-level', 'warn')
+    started(probe, 'primary_action_topic', 'secondary_action_topic')
+    tokens = [token for demo in demos for token in demo.tokens]
+    offline = OnlineSession(model, seed=0)
+    expected = []
+    for token in tokens:                     # one status per input, accepted or rejected
+        try:
+            offline.add(token, 'primary' if task.is_primary(token) else 'secondary')
+        except ValueError:
+            pass
+        expected.append(offline.text)
+    before = len(probe.statuses)
+    spaced(probe, [(role(task, token), token) for token in tokens], 0.001)
+    live = statuses_of(probe, before + len(tokens), 60)[before:]
+    wrong = [i for i, (s, e) in enumerate(zip(live, expected)) if s['prediction'] != e]
+    assert not wrong, (len(wrong), wrong[0], {k: live[-1][k] for k in ('late', 'lost', 'held',
+                                                                     'reordered')})
+    assert len(tokens) > 400
+    assert live[-1]['lost'] == '0' and live[-1]['late'] == '0'
+    assert node.stop() == 0
+
+
+def test_a_burst_of_a_whole_session_at_full_speed_arrives_complete_and_in_order(
+        start_node, probe, model, model_path, held_out, task, tmp_path):
+    node = start_node('--ros-args', '-p', f'model:={model_path}', '--log-level', 'warn',
+                      '-p', f'record_dir:={tmp_path / "bags"}')
+    started(probe, 'primary_action_topic', 'secondary_action_topic')
+    before = len(probe.statuses)
+    for token in held_out.tokens:                       # no pause at all
+        probe.publish(role(task, token), token)
+    live = statuses_of(probe, before + len(held_out.tokens))[before:]
+    expected = offline_texts(model, held_out.tokens)
+    assert [s['prediction'] for s in live if not s['message'].startswith('secondary')] == \
+        expected[1:]
+    assert live[-1]['lost'] == '0' and live[-1]['rejected'] == '0'
+    assert node.stop() == 0
+    [demo] = read_session_bags(tmp_path / 'bags', task)
+    assert demo.tokens == held_out.tokens
+
+
+@pytest.mark.parametrize('callers', [1, 100])
+def test_a_hundred_resets_at_once_are_all_answered(callers, start_node, probe, model_path):
+    """100 calls at once from one client, or one each from 100 clients. A client's response
+    reader keeps the responses it has not taken yet, and sees those of every other client too
+    (rmw_fastrtps), so a caller keeps a history as deep as the calls in flight (BURST_DEPTH)."""
+    from std_srvs.srv import Trigger
+
+    from assembly_assist.interfaces import RESET_SERVICE
+    from assembly_assist.ros.node_util import deep_qos
+    node = start_node('--ros-args', '-p', f'model:={model_path}', '--log-level', 'warn')
+    started(probe)
+    clients = [probe.node.create_client(Trigger, RESET_SERVICE, qos_profile=deep_qos(ACTION_QOS))
+               for _ in range(callers)]
+    assert all(client.wait_for_service(timeout_sec=15) for client in clients)
+    futures = [clients[index % callers].call_async(Trigger.Request()) for index in range(100)]
+    assert probe.spin_until(lambda: all(f.done() for f in futures), 30), \
+        f'{sum(f.done() for f in futures)} of 100 answered'
+    numbers = sorted(int(f.result().message.split()[1]) for f in futures)
+    assert numbers == list(range(2, 102))                # each reset started its own session
+    for client in clients:
+        probe.node.destroy_client(client)
+    assert node.stop() == 0
+
+
+def test_two_nodes_sharing_a_record_dir_and_a_failing_one_keep_predicting(
+        start_node, probe, model, model_path, held_out, task, tmp_path):
+    shared, blocked = tmp_path / 'shared', tmp_path / 'file'
+    blocked.write_text('not a directory')                 # so record_dir cannot be made
+    args = ['--ros-args', '-p', f'model:={model_path}', '--log-level', 'warn']
+    nodes = [start_node(*args, '-p', f'record_dir:={shared}') for _ in range(2)]
+    failing = start_node(*args, '-p', f'record_dir:={blocked / "bags"}',
+                         '-r', '__node:=failing_node')
+    for key in ('primary_action_topic', 'secondary_action_topic'):
+        publisher = probe.publisher(key)
+        assert probe.spin_until(lambda p=publisher: p.get_subscription_count() >= 3, 20)
+    sessions = 3
+    for _ in range(sessions):            # each completes the task: one bag per node each
+        for token in held_out.tokens:
+            probe.publish(role(task, token), token)
+        assert settle(probe, quiet=0.3)
+    for node in nodes:
+        assert node.stop() == 0
+    bags = sorted(shared.iterdir())
+    assert len(bags) == 2 * sessions, [b.name for b in bags]
+    assert [d.tokens for d in read_session_bags(shared, task)] == [held_out.tokens] * 6
+    mine = [s for s in probe.statuses if s['name'] == 'failing_node']
+    assert len(mine) >= sessions * len(held_out.tokens)
+    assert mine[-1]['recording'] == 'paused until the next session'
+    assert 'Not a directory' in mine[-1]['recording_error']
+    assert mine[-1]['recording_errors'] == str(sessions)
+    offline = OnlineSession(model, seed=0)
+    for token in held_out.tokens * sessions:
+        offline.add(token)
+    assert mine[-1]['prediction'] == offline.text         # it kept predicting
+    blocked.unlink()                     # room again: the next session is recorded
+    for token in held_out.tokens[:3]:
+        probe.send(role(task, token), token)
+    assert probe.statuses[-1]['recording'] == 'on'
+    assert failing.stop() == 0
+    log = failing.output()
+    assert 'Traceback' not in log and log.count('recording:') == 1   # logged once
+    [demo] = read_session_bags(blocked / 'bags', task)
+    assert demo.tokens == held_out.tokens[:3]
