@@ -125,7 +125,7 @@ def test_flood_keeps_the_node_up_bounded_and_its_bag_right(start_node, probe, mo
     # Every message of the flood is rejected or counted lost: nothing is dropped silently.
     lost = int(probe.statuses[-1]['lost'])
     assert sum(last.values()) == int(probe.statuses[-1]['rejected'])
-    assert sum(last.values()) + lost == 10000, (last, lost, probe.statuses[-1])
+    assert sum(last.values()) + lost == 10000, (last, lost)
     assert all(last[f'rejected_{r}'] > 0 for r in ('repeated', 'undeclared', 'malformed',
                                                     'wrong_topic')), last
     send(probe, task, ['cr'])
