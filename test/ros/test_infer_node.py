@@ -18,6 +18,7 @@ from assembly_assist.interfaces import ACTION_QOS, TOPICS  # noqa: E402
 from assembly_assist.io.demonstrations import load_demonstrations  # noqa: E402
 from assembly_assist.io.session_bags import read_session_bags  # noqa: E402
 from assembly_assist.method.session import OnlineSession  # noqa: E402
+from assembly_assist.ros.infer_node import LOG_INTERVAL  # noqa: E402
 
 from helpers import ROOT, offline_texts
 from ros_helpers import module_domain, node_env  # noqa: E402
@@ -432,6 +433,7 @@ def test_two_nodes_sharing_a_record_dir_and_a_failing_one_keep_predicting(
     shared, blocked = tmp_path / 'shared', tmp_path / 'file'
     blocked.write_text('not a directory')                 # so record_dir cannot be made
     args = ['--ros-args', '-p', f'model:={model_path}', '--log-level', 'warn']
+    begun = time.monotonic()
     nodes = [start_node(*args, '-p', f'record_dir:={shared}') for _ in range(2)]
     failing = start_node(*args, '-p', f'record_dir:={blocked / "bags"}',
                          '-r', '__node:=failing_node')
@@ -463,6 +465,7 @@ def test_two_nodes_sharing_a_record_dir_and_a_failing_one_keep_predicting(
     assert probe.statuses[-1]['recording'] == 'on'
     assert failing.stop() == 0
     log = failing.output()
-    assert 'Traceback' not in log and log.count('recording:') == 1   # logged once
+    assert 1 <= log.count('recording:') <= 1 + (time.monotonic() - begun) // LOG_INTERVAL
+    assert 'Traceback' not in log                 # once per LOG_INTERVAL, then counted
     [demo] = read_session_bags(blocked / 'bags', task)
     assert demo.tokens == held_out.tokens[:3]
