@@ -7,6 +7,7 @@ import pytest  # noqa: E402
 
 from assembly_assist.ros.infer_node import PARAMETERS, InferNode  # noqa: E402
 from assembly_assist.ros.node_util import (  # noqa: E402
+    LogThrottle,
     ParamsFileError,
     check_params_files,
     params_files,
@@ -75,3 +76,13 @@ def test_every_ranged_parameter_of_infer_node_is_refused_out_of_range(name, valu
                     ['infer_node', '--ros-args', '-p', f'{name}:={value}']) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith('infer_node: error: ') and name in err[0], err
+
+
+def test_log_throttle_logs_a_warning_once_per_interval_and_counts_the_rest():
+    throttle = LogThrottle(10.0, max_keys=2)
+    assert throttle.allow('a', 0.0) and not throttle.allow('a', 9.9)
+    assert throttle.allow('a', 10.0)                     # the next interval
+    assert throttle.allow('b', 10.0)
+    assert not throttle.allow('c', 15.0)                 # two distinct ones already this interval
+    assert throttle.allow('c', 20.1)                     # 'a' and 'b' are old by then
+    assert throttle.suppressed == 2
