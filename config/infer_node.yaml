@@ -9,9 +9,11 @@ infer_node:
     assume_prediction_accepted: true      # no secondary action reported = the prediction was done
     record_dir: ""                        # one rosbag2 (MCAP) bag per session here ('' = off)
     seed: 0                               # random tie-breaks
+    horizon: 3                            # steps predicted ahead on predicted_steps_topic
     reorder_window: 0.02                  # s an action is held to take both topics in send order (0 = on arrival)
     primary_action_topic: /assembly/primary_action
     secondary_action_topic: /assembly/secondary_action
     prediction_topic: /assembly/predicted_secondary_action
+    predicted_steps_topic: /assembly/predicted_steps
     status_topic: /assembly/prediction_status
     reset_service: /assembly/reset

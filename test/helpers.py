@@ -38,13 +38,20 @@ def predict_after(model, text, method='two-stage', seed=0):
     return session.prediction
 
 
-def offline_texts(model, tokens, seed=0):
-    """The prediction texts an OnlineSession gives: first, then after each primary action."""
-    session = OnlineSession(model, seed=seed)
-    texts = [session.text]
+def offline_texts(model, tokens, seed=0, horizon=None):
+    """The prediction texts an OnlineSession gives: first, then after each primary action.
+
+    With a horizon, the texts of the next ``horizon`` steps (``/assembly/predicted_steps``).
+    """
+    session = OnlineSession(model, seed=seed, horizon=horizon or 1)
+
+    def text():
+        return session.steps_text if horizon else session.text
+
+    texts = [text()]
     for token in tokens:
         if session.add(token).kind == PRIMARY:
-            texts.append(session.text)
+            texts.append(text())
     return texts
 
 

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import random
 import sys
 
 from assembly_assist.io.demonstrations import load_demonstrations, write_csv
@@ -11,7 +10,7 @@ from assembly_assist.io.task_file import load_task
 from assembly_assist.method.demonstration import DemoError
 from assembly_assist.method.model import train as train_model
 from assembly_assist.method.predictors import METHODS, format_steps
-from assembly_assist.method.session import PRIMARY, OnlineSession, SessionError
+from assembly_assist.method.session import OnlineSession, SessionError
 from assembly_assist.method.task import TaskError
 
 # The project's own errors, raised where a user's input enters, and OSError, which here can only
@@ -103,29 +102,22 @@ def predict(args):
     """assembly_assist predict: the next step after a history; first line in topic format.
 
     With ``--horizon K``, the second line is the next K steps as ``/assembly/predicted_steps``
-    carries them (``format_steps``) and the third their probabilities, in the same order; the
-    rollout starts from the generator state of the session's last prediction, so its first
-    step is the first line.
+    carries them (``OnlineSession.steps``) and the third their probabilities, in the same
+    order; the first step is the first line.
     """
     try:
         model = load_model(args.model)
         session = OnlineSession(model, args.method, args.seed, assume_prediction_accepted=False,
-                                restart=False)
-        before = random.Random(args.seed).getstate()     # the generator before the prediction
+                                restart=False, horizon=args.horizon or 1)
         for token in args.tokens:
-            state = session.rng.getstate()
-            if session.add(token).kind == PRIMARY:
-                before = state
+            session.add(token)
     except ERRORS as error:
         return _fail(error)
     prediction = session.prediction
     print(prediction.text())
     if args.horizon is not None:
-        rng = random.Random()
-        rng.setstate(before)
-        steps = session.predictor.predict_steps(session.history.sequence, args.horizon, rng)
-        print(format_steps(steps))
-        print('probabilities: ' + ';'.join(f'{p.confidence:.3f}' for p in steps))
+        print(format_steps(session.steps))
+        print('probabilities: ' + ';'.join(f'{p.confidence:.3f}' for p in session.steps))
     print(f'time_step: {prediction.time_step}  confidence: {prediction.confidence:.3f}  '
           f'explained: {prediction.explained}')
     print(f'high_cluster: {prediction.high_cluster}  posterior: '

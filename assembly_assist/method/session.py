@@ -26,7 +26,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from assembly_assist.interfaces import NOOP, TextError, bare_token
-from assembly_assist.method.predictors import Predictor, make_predictor
+from assembly_assist.method.predictors import Predictor, format_steps, make_predictor
 from assembly_assist.method.steps import StepSequence, step_key
 from assembly_assist.method.task import Task, TaskError
 
@@ -97,6 +97,11 @@ class History:
         self.part_steps: tuple[tuple[str, ...], ...] = ()
         self.published: tuple[str, ...] | None = None
         self._pending: list[str] = []
+
+    @property
+    def steps_text(self) -> str:
+        """The next ``horizon`` steps as ``/assembly/predicted_steps`` carries them."""
+        return format_steps(self.steps, self.confidence_threshold)
 
     @property
     def time_step(self) -> int:
@@ -200,16 +205,22 @@ class OnlineSession:
     predictor : Predictor, optional
         The predictor of ``method`` for ``model`` to use (it holds no state of a person, so
         sessions may share one and its caches); made when omitted.
+    horizon : int
+        How many steps ahead ``steps`` predicts (``Predictor.predict_steps``; 1: the next step
+        only). The rollout draws from a copy of the random stream, so ``prediction`` (the first
+        of ``steps``) is the same whatever the horizon.
 
     Raises
     ------
     ValueError
-        If ``predictor`` is of another model or method.
+        If ``predictor`` is of another model or method, or ``horizon`` is not a positive int.
     """
 
     def __init__(self, model, method: str = 'two-stage', seed: int = 0,
                  assume_prediction_accepted: bool = True, confidence_threshold: float = 0.0,
-                 restart: bool = True, predictor: Predictor | None = None):
+                 restart: bool = True, predictor: Predictor | None = None, horizon: int = 1):
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+            raise ValueError(f'horizon must be a positive int, not {horizon!r}')
         if predictor is None:
             predictor = make_predictor(model, method)
         elif predictor.model is not model or predictor.method != method:
@@ -221,6 +232,7 @@ class OnlineSession:
         self.assume_prediction_accepted = assume_prediction_accepted
         self.confidence_threshold = confidence_threshold
         self.restart = restart
+        self.horizon = horizon
         self.rejected = Counter(dict.fromkeys(REASONS, 0))
         self.number = 0
         self._start_person()
@@ -229,6 +241,11 @@ class OnlineSession:
     def text(self) -> str:
         """The current prediction in the topic's format ('' when abstaining)."""
         return self.prediction.text(self.confidence_threshold)
+
+    @property
+    def steps_text(self) -> str:
+        """The next ``horizon`` steps as ``/assembly/predicted_steps`` carries them."""
+        return format_steps(self.steps, self.confidence_threshold)
 
     @property
     def time_step(self) -> int:
@@ -279,7 +296,12 @@ class OnlineSession:
         self._predict()
 
     def _predict(self) -> None:
-        self.prediction = self.predictor.predict(self.history.sequence, self.rng)
+        sequence = self.history.sequence
+        rollout = random.Random()
+        rollout.setstate(self.rng.getstate())
+        self.prediction = self.predictor.predict(sequence, self.rng)
+        self.steps = ([self.prediction] if self.horizon == 1 else
+                      self.predictor.predict_steps(sequence, self.horizon, rollout))
         self._publish()
 
     def _publish(self) -> None:

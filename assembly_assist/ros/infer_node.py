@@ -67,6 +67,8 @@ PARAMETERS = {
                                 'recording)'),
     'seed': Parameter(0, 'seed of the random tie-breaks (same seed and inputs, same predictions)',
                       low=0, high=2**31 - 1),
+    'horizon': Parameter(3, 'steps predicted ahead on the predicted-steps topic (the first is '
+                            'the single-step prediction)', low=1, high=20),
     'reorder_window': Parameter(0.02, 'hold each action this long (s) to take both action '
                                       'topics in the order sent (0 = take on arrival)',
                                 low=0.0, high=1.0),
@@ -84,7 +86,8 @@ class InferNode(Node):
         p = declare_parameters(self, PARAMETERS)
         model = load_model(p['model'], task_name=p['task'] or None)
         self.session = OnlineSession(model, 'two-stage', p['seed'],
-                                     p['assume_prediction_accepted'], p['confidence_threshold'])
+                                     p['assume_prediction_accepted'], p['confidence_threshold'],
+                                     horizon=p['horizon'])
         self.topics = {key: p[key] for key in TOPICS}
         self.throttle = LogThrottle(LOG_INTERVAL, MAX_LOGGED)
         self.recorder = None
@@ -103,6 +106,8 @@ class InferNode(Node):
         self.lost_reported = {kind: 0 for kind in ROLES}
         self.prediction_pub = self.create_publisher(
             String, p['prediction_topic'], qos_profile(QOS['prediction_topic']))
+        self.steps_pub = self.create_publisher(
+            String, p['predicted_steps_topic'], qos_profile(QOS['predicted_steps_topic']))
         self.status_pub = self.create_publisher(
             DiagnosticStatus, p['status_topic'], deep_qos(QOS['status_topic']))
         for kind, key in ROLES.items():
@@ -228,6 +233,7 @@ class InferNode(Node):
     def _publish(self, start: float) -> None:
         text = self.session.text
         self.prediction_pub.publish(String(data=text))
+        self.steps_pub.publish(String(data=self.session.steps_text))
         self.status_pub.publish(self._status(start, DiagnosticStatus.OK, text or '(abstain)'))
 
     def _status(self, start: float, level: bytes, message: str) -> DiagnosticStatus:
@@ -236,6 +242,8 @@ class InferNode(Node):
             'session': self.session.number,
             'time_step': prediction.time_step,
             'prediction': self.session.text,
+            'predicted_steps': self.session.steps_text,
+            'step_probabilities': ';'.join(f'{p.confidence:.6g}' for p in self.session.steps),
             'confidence': f'{prediction.confidence:.6g}',
             'high_cluster': prediction.high_cluster,
             'low_cluster': prediction.low_cluster,

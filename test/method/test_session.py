@@ -202,3 +202,19 @@ def test_sessions_may_share_a_predictor_of_their_model_and_method(model):
         OnlineSession(model, 'markov', predictor=shared)
     with pytest.raises(ValueError, match='another model or method'):
         OnlineSession(toy_model(), predictor=shared)
+
+
+def test_the_horizon_adds_steps_without_changing_the_predictions():
+    model = toy_model()
+    one, three = OnlineSession(model, seed=3), OnlineSession(model, seed=3, horizon=3)
+    tokens = X1.split()
+    for token in tokens:
+        for session in (one, three):
+            session.add(token)
+        assert three.prediction.step == one.prediction.step
+        assert three.steps[0].step == three.prediction.step and len(three.steps) <= 3
+        assert three.steps_text.split(';')[0] == three.text
+    assert one.steps_text == one.text
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match='horizon must be a positive int'):
+            OnlineSession(model, horizon=bad)

@@ -82,9 +82,12 @@ class Probe:
         self.node = rclpy.create_node('test_probe', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.predictions, self.statuses = [], []
+        self.predictions, self.statuses, self.steps = [], [], []
         self.node.create_subscription(String, TOPICS['prediction_topic'],
                                       lambda m: self.predictions.append(m.data),
+                                      subscriber_qos(LATCHED_QOS))
+        self.node.create_subscription(String, TOPICS['predicted_steps_topic'],
+                                      lambda m: self.steps.append(m.data),
                                       subscriber_qos(LATCHED_QOS))
         self.node.create_subscription(DiagnosticStatus, TOPICS['status_topic'],
                                       lambda m: self.statuses.append(

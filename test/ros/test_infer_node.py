@@ -61,6 +61,10 @@ def test_predictions_match_the_offline_session(start_node, probe, model, model_p
     started(probe)
     send(probe, task, held_out.tokens, once=True)       # like 'ros2 topic pub --once'
     assert probe.predictions == offline_texts(model, held_out.tokens)
+    assert probe.spin_until(lambda: len(probe.steps) == len(probe.predictions))
+    assert probe.steps == offline_texts(model, held_out.tokens, horizon=3)   # the default H
+    for steps, prediction in zip(probe.steps, probe.predictions):
+        assert len(steps.split(';')) <= 3 and steps.split(';')[0] == prediction
     last = probe.statuses[-1]
     assert last['session'] == '2' and last['time_step'] == '0'
     assert float(last['latency_ms']) > 0 and json.loads(last['posterior'])
