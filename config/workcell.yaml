@@ -5,21 +5,32 @@
 # Storage is on the robot's right (-y), the staging tray on its left (+y), the person beyond the
 # table edge (+x). Every part is grasped top-down (tool z axis pointing down):
 # the grasp point is the slot position raised by grasp_height, the tool x axis at the slot's yaw,
-# optionally turned about the tool axis by any of tool_rotations_deg (the planner picks the one
-# needing the least joint motion). Pre-grasp: approach_distance above the grasp; lift: lift_height
-# above it. Slots of a type are taken in turn; after the last one the first again (storage refilled).
+# optionally turned about the tool axis by any of tool_rotations_deg (the planner picks the
+# rotation and IK branch giving the shortest fetch from where the arm is). Pre-grasp:
+# approach_distance above the grasp; lift: lift_height above it. Slots of a type are taken in turn; after the last one the first again (storage refilled).
 # A part's size is its bounding box as it stands in a slot (x along the slot's yaw, y across, z up
 # from the slot position), for the collision checks and the tilt and speed limits of the part.
 
 home: [4.8047, 2.9248, 1.0020, 4.2032, 1.4458, 1.3233]   # Kinova's home; tool at (0.213, -0.257, 0.507)
 
-limits:                       # per joint; hardware maximum velocity 0.628 (joints 1-3), 0.838 (4-6) rad/s
-  velocity: [0.35, 0.35, 0.35, 0.45, 0.45, 0.45]          # rad/s
-  acceleration: [0.8, 0.8, 0.8, 1.2, 1.2, 1.2]            # rad/s^2
-  jerk: [4.0, 4.0, 4.0, 6.0, 6.0, 6.0]                    # rad/s^3
+limits:
+  # Per joint, derived from the Gen2 hardware (../shared/KINOVA_GEN2.md): velocity 0.9 of the
+  # hardware maximum (0.628 rad/s joints 1-3, 0.838 rad/s joints 4-6), leaving 10 % for the
+  # driver, which replays the points' velocities open loop and must be able to catch up;
+  # acceleration and jerk at the top of the ranges suggested there (no official figures exist:
+  # 0.5-1.0 rad/s^2 and 2-5 rad/s^3 for joints 1-3, about 1.5x for joints 4-6), since the
+  # planner keeps every sample within them and the carried parts weigh little.
+  velocity: [0.565, 0.565, 0.565, 0.754, 0.754, 0.754]    # rad/s
+  acceleration: [1.0, 1.0, 1.0, 1.5, 1.5, 1.5]            # rad/s^2
+  jerk: [5.0, 5.0, 5.0, 7.5, 7.5, 7.5]                    # rad/s^3
 
 sample_period: 0.01           # s: trajectories are sampled at 100 Hz
-grasp_dwell: 0.5              # s at rest at the grasp while the fingers close
+
+gripper:                      # j2n6s300_joint_finger_1..3, rad (kinova-ros xacro: 0 .. 1.51)
+  open: 0.0
+  closed: 1.2                 # commanded closed angle; the fingers stop on the part before it
+  closing_time: 1.0           # s to close (and to open): about a second (KINOVA_GEN2.md); the
+                              # arm rests at the grasp this long, and at a tray slot's release
 
 ik:
   position_tolerance: 1.0e-4  # m
@@ -29,16 +40,26 @@ ik:
   random_seed: 0              # the restarts are drawn once, from this seed
   singularity_margin_deg: 10.0   # keep joint 3 this far from 180 deg, joint 5 from 180/360 deg
 
-handover:                     # tool pose where the person takes the part: in front, tool pointing at them
+handover:                     # tool pose where the person takes the part
+  # Top-down, like every grasp, so the part hangs upright under the hand from the grasp to the
+  # release (within safety.max_tilt_deg) and the person takes it from the side or below; a
+  # column's lower end hangs grasp_height below the tool (0.10 m above the table here), a
+  # shelf is presented flat, its long side along the table edge (yaw 0).
   position: [0.50, -0.15, 0.35]
-  rpy_deg: [0.0, 90.0, 0.0]      # tool z axis along +x
-  approach: [-0.10, 0.0, 0.0]   # carry waypoint = handover + approach (base frame)
-  retreat: [-0.10, 0.0, 0.05]   # retreat waypoint = handover + retreat, then back home
-  dwell: 1.0                    # s at rest at the handover
+  rpy_deg: [180.0, 0.0, 0.0]    # tool z axis straight down, tool x along +x
+  approach: [-0.20, -0.10, 0.05]  # carry waypoint = handover + approach (base frame): the planner
+                                # lengthens it (or turns it, see fetch_planner) to the nearest
+                                # point where the part is outside every person zone
+  retreat: [-0.27, 0.0, 0.16]   # retreat waypoint = handover + retreat: back and up, outside the
+                                # person's zone, where the next fetch (or the way home) starts
+  dwell: 1.0                    # s at rest at the handover (the fingers open meanwhile)
 
 tray:                         # staging tray: parts placed ahead of need, within the person's reach
   # and the arm's, as in a kitting cell. A part is put down as it is picked (top-down, its base at
   # the slot position, the slot's yaw); requested fetches still go to the handover.
+  approach: [-0.15, 0.0, 0.15]  # carry waypoint = release + approach: put down from above and
+                                # behind, lengthened until the part is outside the person's zone
+  retreat: [-0.27, 0.0, 0.16]   # retreat waypoint = release + retreat: out of the person's zone
   slots:
     - {name: tray_1, position: [0.50, 0.02, 0.02], yaw_deg: 90}
     - {name: tray_2, position: [0.50, 0.18, 0.02], yaw_deg: 90}
@@ -50,6 +71,7 @@ safety:
     max_speed: 0.25           # spirit of ISO/TS 15066 speed and separation monitoring
   max_tilt_deg: 20            # the carried part stays within this of upright
   clearance: 0.01             # m kept between the arm (or the carried part) and every obstacle
+  via_raise: 0.05             # m: a fetch a check refuses is tried once more, lifted this higher
   obstacles:                  # boxes: centre and size (m), axis-aligned in the base frame
     - {name: table, centre: [0.30, -0.10, -0.02], size: [1.10, 1.30, 0.04]}
     - {name: storage_rack, centre: [0.10, -0.50, 0.03], size: [0.40, 0.10, 0.06]}

@@ -1,4 +1,4 @@
-"""`assembly_assist bench planner`: planning times, IK success and fetch durations."""
+"""`assembly_assist bench planner`: planning times, fetch durations against a bound, IK success."""
 
 from __future__ import annotations
 
@@ -10,20 +10,20 @@ from tqdm import tqdm
 
 from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import kinematics
-from assembly_assist.planner.fetch_planner import FetchPlanner
+from assembly_assist.planner.fetch_planner import HANDOVER, FetchPlanner, FetchTrajectory
 from assembly_assist.planner.kinematics import IKError, IKSettings
 from assembly_assist.planner.workcell import load_workcell
 
-COLD_RUNS = 20
-WARM_RUNS = 200
+COLD_RUNS = 10
+WARM_RUNS = 100
 IK_POSES = 1000
-IK_SETTINGS = IKSettings(
-    position_tolerance=1e-3,
-    rotation_tolerance=math.radians(1.0),
-    iterations=40,
-    singularity_margin=0.0,
-)
+RANDOM_STARTS = 20
+#: The planner's own tolerances (1 mm, 1 degree) and TRAC-IK's published one (1e-5 m).
+IK_TOLERANCES = ((1e-3, math.radians(1.0)), (1e-5, 1e-5))
 TRAC_IK = 'TRAC-IK (published, Jaco2, 1e-5 tolerance): 99.78 % success, 0.41 ms mean'
+#: Targets of issue 10: the release reached this soon (s), the fetch within this of its bound.
+RELEASE_TARGET = 10.0
+RATIO_TARGET = 1.25
 
 
 def run(args=None) -> int:
@@ -32,54 +32,44 @@ def run(args=None) -> int:
     started = time.perf_counter()
     arm = kinematics.load_arm(str(bundled_path(ARM_URDF)))
     print(f'URDF chain load (incl. torch import): {time.perf_counter() - started:.2f} s')
-    slots = sum(len(part.slots) for parts in cell.tasks.values() for part in parts.values())
     for task in cell.tasks:
         started = time.perf_counter()
         planner = FetchPlanner(cell, arm, task)
         print(
-            f'\nplanner build (IK of all {slots} slots of the workcell): '
-            f'{time.perf_counter() - started:.2f} s'
+            f'\nplanner build for {task} (candidates of every slot of the workcell to the '
+            f'handover): {time.perf_counter() - started:.2f} s'
         )
-        print(
-            f'task {task}: planning time from home (ms), {COLD_RUNS} cold / {WARM_RUNS} warm runs'
-        )
-        print(
-            f'  {"part":<14}{"cold med":>9}{"cold p99":>9}{"warm med":>9}{"warm p99":>9}'
-            '   fetch duration per slot (s)'
-        )
-        for part, spec in planner.parts.items():
-            cold, warm = plan_times(planner, part)
-            durations = ' '.join(
-                f'{planner.plan(part, slot=i).duration:.1f}' for i in range(len(spec.slots))
-            )
-            print(
-                f'  {part:<14}{np.median(cold):9.1f}{np.percentile(cold, 99):9.1f}'
-                f'{np.median(warm):9.1f}{np.percentile(warm, 99):9.1f}   {durations}'
-            )
-    success, times, batched = ik_benchmark(arm, planner.restarts)
-    print(
-        f'\nIK on {IK_POSES} random reachable poses (FK of random in-limit configurations), '
-        f'1 mm / 1 deg, {1 + len(planner.restarts)} seeds:'
-    )
-    print(
-        f'  one pose per call: {100 * success:.2f} % success, {1e3 * np.mean(times):.2f} ms mean, '
-        f'{1e3 * np.median(times):.2f} ms median'
-    )
-    print(
-        f'  all poses in one batched call: {100 * batched[0]:.2f} % success, '
-        f'{1e3 * batched[1] / IK_POSES:.3f} ms per pose'
-    )
-    print(f'  {TRAC_IK}')
+        print_planning_times(planner)
+        print_fetches(planner)
+        print_random_starts(planner)
+    print_ik(arm, planner.restarts)
     return 0
 
 
+def print_planning_times(planner: FetchPlanner) -> None:
+    """Cold (slot uncached) and warm planning times of a fetch of each part, from home."""
+    print(
+        f'task {planner.task}: planning time from home to the handover (ms), '
+        f'{COLD_RUNS} cold / {WARM_RUNS} warm runs'
+    )
+    print(f'  {"part":<14}{"cold med":>9}{"cold p99":>9}{"warm med":>9}{"warm p99":>9}')
+    for part in planner.parts:
+        cold, warm = plan_times(planner, part)
+        print(
+            f'  {part:<14}{np.median(cold):9.1f}{np.percentile(cold, 99):9.1f}'
+            f'{np.median(warm):9.1f}{np.percentile(warm, 99):9.1f}'
+        )
+
+
 def plan_times(planner: FetchPlanner, part: str) -> tuple:
-    """Planning times (ms) of a fetch of part from home (slot 0), slot IK uncached and cached."""
+    """Planning times (ms) from home (slot 0), the slot's IK and candidates uncached, cached."""
     spec = planner.parts[part]
-    key = (planner.task, part, spec.slots[0].name)
+    slot = spec.slots[0].name
     cold, warm = [], []
     for _ in tqdm(range(COLD_RUNS), desc=f'{part} cold', leave=False, disable=None):
-        planner.cache.pop(key)
+        planner.grasps.pop((planner.task, part, slot))
+        for key in [k for k in planner.cache if k[:3] == (planner.task, part, slot)]:
+            planner.cache.pop(key)
         started = time.perf_counter()
         planner.plan(part, slot=0)
         cold.append(1e3 * (time.perf_counter() - started))
@@ -90,7 +80,106 @@ def plan_times(planner: FetchPlanner, part: str) -> tuple:
     return np.array(cold), np.array(warm)
 
 
-def ik_benchmark(arm, restarts: np.ndarray) -> tuple:
+def lower_bound(trajectory: FetchTrajectory, velocity: np.ndarray) -> float:
+    """Lower bound (s) of a fetch along its own path.
+
+    For each leg between the places where the hand rests (start, grasp, release, end), the
+    slowest joint's summed travel over the leg at the velocity limit, plus the time at rest
+    (the samples where no joint moves).
+    """
+    rests = [0] + [trajectory.waypoint(n).index for n in ('grasp', 'release')]
+    rests.append(len(trajectory.times) - 1)
+    steps = np.abs(np.diff(trajectory.positions, axis=0))
+    bound = 0.0
+    for first, last in zip(rests[:-1], rests[1:]):
+        bound += float(np.max(steps[first:last].sum(axis=0) / velocity))
+    resting = np.all(steps == 0.0, axis=1)
+    return bound + float(resting.sum()) * trajectory.sample_period
+
+
+def print_fetches(planner: FetchPlanner) -> None:
+    """Each fetch from home and chained from the previous one: duration, release, bound."""
+    destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]
+    print(
+        f'task {planner.task}: fetches (s); bound: slowest joint per leg at the velocity '
+        f'limit plus rest; targets: release < {RELEASE_TARGET:.0f} s, ratio <= {RATIO_TARGET}'
+    )
+    print(
+        f'  {"part":<14}{"slot":<16}{"to":<10}{"from":<8}{"duration":>9}{"release":>9}'
+        f'{"bound":>8}{"ratio":>7}'
+    )
+    ratios, releases = [], []
+    for part, spec in planner.parts.items():
+        for i, slot in enumerate(spec.slots):
+            start, origin = None, 'home'
+            for destination in destinations:
+                trajectory = planner.plan(part, start, slot=i, destination=destination)
+                bound = lower_bound(trajectory, planner.limits.velocity)
+                ratios.append(trajectory.duration / bound)
+                releases.append(trajectory.release_time)
+                print(
+                    f'  {part:<14}{slot.name:<16}{destination:<10}{origin:<8}'
+                    f'{trajectory.duration:9.2f}{trajectory.release_time:9.2f}'
+                    f'{bound:8.2f}{ratios[-1]:7.2f}'
+                )
+                start, origin = trajectory.positions[-1], 'chained'
+    releases, ratios = np.array(releases), np.array(ratios)
+    print(
+        f'  all {len(ratios)} fetches: release {releases.min():.2f}..{releases.max():.2f} s '
+        f'(median {np.median(releases):.2f}; {np.mean(releases < RELEASE_TARGET):.0%} under '
+        f'{RELEASE_TARGET:.0f} s), ratio {ratios.min():.2f}..{ratios.max():.2f} (median '
+        f'{np.median(ratios):.2f}; {np.mean(ratios <= RATIO_TARGET):.0%} within {RATIO_TARGET})'
+    )
+
+
+def print_random_starts(planner: FetchPlanner) -> None:
+    """Fetch durations from random start configurations (the chain chosen from each)."""
+    rng = np.random.default_rng(2)
+    margin = planner.workcell.ik.singularity_margin
+    starts = [
+        q
+        for q in kinematics.random_configurations(planner.arm, 4 * RANDOM_STARTS, rng)
+        if not kinematics.near_singular(q, margin)
+    ][:RANDOM_STARTS]
+    part = next(iter(planner.parts))
+    durations, times = [], []
+    for start in starts:
+        begun = time.perf_counter()
+        durations.append(planner.plan(part, start, slot=0).duration)
+        times.append(1e3 * (time.perf_counter() - begun))
+    print(
+        f'task {planner.task}: {part} from {len(starts)} random starts: duration '
+        f'{min(durations):.2f}..{max(durations):.2f} s (median {np.median(durations):.2f}), '
+        f'planning {np.median(times):.1f} ms median'
+    )
+
+
+def print_ik(arm, restarts: np.ndarray) -> None:
+    """IK success and time on random reachable poses, at 1 mm / 1 deg and at 1e-5."""
+    for position, rotation in IK_TOLERANCES:
+        settings = IKSettings(
+            position_tolerance=position,
+            rotation_tolerance=rotation,
+            iterations=40,
+            singularity_margin=0.0,
+        )
+        success, times, batched = ik_benchmark(arm, restarts, settings)
+        print(
+            f'\nIK on {IK_POSES} random reachable poses (FK of random in-limit configurations), '
+            f'{position:g} m / {math.degrees(rotation):.3g} deg, {1 + len(restarts)} seeds:'
+        )
+        print(
+            f'  one pose per call: {100 * success:.2f} % success, '
+            f'{1e3 * np.mean(times):.2f} ms mean, {1e3 * np.median(times):.2f} ms median'
+        )
+        print(
+            f'  all poses in one batched call: {100 * batched[0]:.2f} % success, '
+            f'{1e3 * batched[1] / IK_POSES:.3f} ms per pose'
+        )
+    print(f'  {TRAC_IK}')
+
+
+def ik_benchmark(arm, restarts: np.ndarray, settings: IKSettings) -> tuple:
     """Single-pose IK success and per-call times (s); (success, total time) of one batched call."""
     rng = np.random.default_rng(1)
     targets = kinematics.forward(arm, kinematics.random_configurations(arm, IK_POSES, rng))
@@ -99,21 +188,21 @@ def ik_benchmark(arm, restarts: np.ndarray) -> tuple:
     for target in tqdm(targets, desc='IK', leave=False, disable=None):
         started = time.perf_counter()
         try:
-            kinematics.solve_ik(arm, target[None], reference, restarts, IK_SETTINGS)
+            kinematics.solve_ik(arm, target[None], reference, restarts, settings)
             solved += 1
         except IKError:
             pass
         times.append(time.perf_counter() - started)
     started = time.perf_counter()
     seeds = np.vstack([reference[None], restarts])
-    solutions, converged = kinematics.ik_candidates(arm, targets, seeds, IK_SETTINGS)
+    solutions, converged = kinematics.ik_candidates(arm, targets, seeds, settings)
     shifted = kinematics.shift_turns(solutions, reference, arm.lower, arm.upper)
     position, rotation = kinematics.pose_errors(kinematics.forward(arm, shifted), targets[:, None])
     good = (
         converged
         & kinematics.within_limits(arm, shifted)
-        & (position <= IK_SETTINGS.position_tolerance)
-        & (rotation <= IK_SETTINGS.rotation_tolerance)
+        & (position <= settings.position_tolerance)
+        & (rotation <= settings.rotation_tolerance)
     )
     batched = (float(good.any(axis=1).mean()), time.perf_counter() - started)
     return solved / IK_POSES, np.array(times), batched

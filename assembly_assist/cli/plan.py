@@ -37,7 +37,8 @@ def run(args) -> int:
         )
         return 1
     print(
-        f'{trajectory.part} from slot {trajectory.slot}: {trajectory.duration:.2f} s, '
+        f'{trajectory.part} from slot {trajectory.slot} to {trajectory.destination}: '
+        f'{trajectory.duration:.2f} s (release at {trajectory.release_time:.2f} s), '
         f'{len(trajectory.times)} points -> {args.out}'
     )
     return 0
@@ -50,21 +51,23 @@ def parse_joints(text: str | None) -> list | None:
     try:
         values = [float(item) for item in text.split(',')]
     except ValueError:
-        raise PlanningError(f'--from must be 6 comma-separated numbers (rad), '
-                            f'got {text!r}') from None
+        raise PlanningError(
+            f'--from must be 6 comma-separated numbers (rad), got {text!r}'
+        ) from None
     if len(values) != 6 or not all(math.isfinite(v) for v in values):
-        raise PlanningError(f'--from must be 6 finite comma-separated numbers (rad), '
-                            f'got {text!r}')
+        raise PlanningError(f'--from must be 6 finite comma-separated numbers (rad), got {text!r}')
     return values
 
 
 def plan_document(trajectory: FetchTrajectory) -> dict:
-    """JSON-ready fetch: joints, every point, the waypoints and their tool poses."""
+    """JSON-ready fetch: joints, every point, the fingers, the waypoints and their tool poses."""
     return {
         'format': FORMAT,
         'task': trajectory.task,
         'part': trajectory.part,
         'slot': trajectory.slot,
+        'destination': trajectory.destination,
+        'release_time': trajectory.release_time,
         'joint_names': list(trajectory.joint_names),
         'sample_period': trajectory.sample_period,
         'duration': trajectory.duration,
@@ -82,6 +85,10 @@ def plan_document(trajectory: FetchTrajectory) -> dict:
                 trajectory.accelerations,
             )
         ],
+        'fingers': {
+            'joint_names': list(trajectory.finger_names),
+            'positions': trajectory.fingers.tolist(),
+        },
         'waypoints': [
             {
                 'name': w.name,

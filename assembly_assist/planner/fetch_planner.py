@@ -1,72 +1,195 @@
-"""Fetch planner: from the current joints to a part's storage slot, to the handover, and home.
+"""Fetch planner: from the current joints to a part's storage slot, then to its destination.
 
-A fetch is a chain of Cartesian waypoints (pre_grasp, grasp, lift, carry, handover, retreat)
-followed by the home configuration. Their joint solutions depend only on the slot, so they are
-solved once per slot (each IK seeded from the previous waypoint's solution, starting at home)
-and cached; a plan shifts the cached chain by whole turns next to the start and joins the goals
-with ruckig rest-to-rest segments. Every trajectory is validated before it is returned.
+A fetch is a chain of Cartesian waypoints: pre_grasp, grasp, lift, carry, release, retreat.
+The destination is the handover (the person takes the part) or a slot of the staging tray
+(the part is put down top-down, its base at the slot position, at the slot's yaw). The hand
+is at rest only where it must be: at the grasp (the fingers close), at the release (they
+open) and at the end of the retreat, where the next fetch starts (home is `plan_home`).
+
+Motion pieces, each blended into the next without stopping except at the rests:
+- start -> pre_grasp: a free ruckig segment that stops at the pre-grasp or arrives moving
+  along the approach line, with target_velocity q'(0) v and target_acceleration q''(0) v^2
+  of the approach at its entry speed v (half the line's speed limit, and no more than it can
+  stop from over its length); both are timed and the faster kept;
+- approach (pre_grasp -> grasp), lift (grasp -> lift), place (carry -> release) and retreat
+  (release -> retreat): straight Cartesian lines, dense IK along them
+  (`kinematics.follow_path`), timed by `trajectory.time_path` so that every joint keeps its
+  limits, the tool pointing down at the grasp's (or release's) rotation;
+- carry (lift -> carry): a ruckig joint-space segment whose start and target states are the
+  lift line's end and the place line's start at their blend speeds (q' v and q'' v^2, v half
+  each line's speed limit at that end), so lift and carry are passed moving. It is kept only
+  if the tool stays within max_tilt of pointing down at 25 samples (every sample in
+  `validate`) and slowed until the tool and the part move slowly in any person zone.
+The carry waypoint is the nearest point, along the configured approach direction or a few
+around it, where the carried part (its corners' cylinder about the tool axis) is outside
+every person zone (safety.person_zone around the handover and every tray slot): in a zone
+the lines are capped so that no corner of the part moves faster than its max_speed, at a
+constant orientation. Every result is validated sample by sample: the joint limits
+(`check_limits`; a sampled approach or retreat that breaks one is re-timed slower, a
+candidate whose lift, carry or place does is dropped for the next), and by forward
+kinematics the lines (2 mm), the tilt of the carried part and the speeds near the person.
+
+Choosing: the grasp rotations times the IK branches of the grasp (random-restart IK), paired
+with the IK branches of the release poses of the same rotation (the part turned by the slot
+yaws' difference or half a turn more: a box is the same after half a turn), are the
+candidates of a slot and destination; the pairs nearest in carry time are timed and cached.
+A plan shifts each candidate by whole turns next to the start, adds the free segment from
+the actual start, and keeps the shortest total duration (sorted by a lower bound, so few
+free segments are timed); when the best fails validation, the next is tried.
 Plain Python: no ROS imports here.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import kinematics
-from assembly_assist.planner.kinematics import JOINT_NAMES, Arm, IKError
+from assembly_assist.planner.kinematics import JOINT_NAMES, Arm
 from assembly_assist.planner.trajectory import (
-    Goal,
+    JointPath,
     Limits,
     Trajectory,
     TrajectoryError,
-    chain_goals,
+    Waypoint,
     check_limits,
+    piece_limits,
+    sample_path,
+    sample_profile,
+    sample_segment,
+    segment,
+    time_path,
 )
 from assembly_assist.planner.workcell import PartType, Slot, Workcell, WorkcellError, load_workcell
 
 CARTESIAN_WAYPOINTS = ('pre_grasp', 'grasp', 'lift', 'carry', 'release', 'retreat')
+HANDOVER = 'handover'
+FINGER_NAMES = tuple(f'j2n6s300_joint_finger_{i}' for i in range(1, 4))
 #: A validated trajectory puts the tool within these of every Cartesian waypoint (m, rad).
 POSITION_TOLERANCE = 1e-3
 ROTATION_TOLERANCE = math.radians(1.0)
+#: ... and within this of the approach, lift, place and retreat lines at every sample (m).
+LINE_TOLERANCE = 2e-3
+#: Spacing of the dense IK knots along Cartesian paths (m); a cubic spline joins them.
+KNOT_SPACING = 0.02
+#: A joint moving more than this between two knots has jumped to another IK branch (rad).
+MAX_KNOT_STEP = 0.5
+#: Shortest piece of a line left uncapped before or after the person's zone (m).
+MIN_PIECE = 0.06
+#: Release branches paired with each grasp branch (the nearest; the rest cannot be faster
+#: by much: the carry is the fetch's longest joint motion).
+PAIRS_PER_GRASP = 2
+MAX_PAIRS = 12
+#: Margin (m) by which the carry waypoint keeps the part outside the person zones.
+ZONE_MARGIN = 0.02
+#: Longest place line (m) searched for a carry waypoint outside the person zones.
+MAX_APPROACH = 1.0
+#: Fastest estimated candidates tried in turn until one samples within the limits.
+ASSEMBLY_TRIES = 8
+#: Samples of a candidate's carry segment checked for tilt while choosing (validate: all).
+TILT_SAMPLES = 25
+#: Distinct IK branches kept per grasp rotation (configurations 0.1 rad apart, turns aside).
+BRANCHES = 2
+#: Share of the person's max_speed the planner aims at, against sampling round-off.
+SPEED_MARGIN = 0.95
+#: Times a free segment is slowed down (by trajectory.SLOWER each) to keep the person's speed.
+SLOWDOWNS = 12
+SLOWER = 0.8
 
 
 class PlanningError(ValueError):
     """A fetch cannot be planned: unknown part, bad start state, unreachable pose, broken limit."""
 
 
-@dataclass(frozen=True)
-class SlotSolution:
-    """Joints (6, 6) of one slot's Cartesian waypoints and the tool poses (6, 4, 4) they reach."""
-
-    joints: np.ndarray
-    poses: np.ndarray
+Check = Callable[['FetchTrajectory'], None]
 
 
 @dataclass(frozen=True)
 class FetchTrajectory(Trajectory):
-    """A fetch's trajectory, with the task, part type and slot it serves."""
+    """A fetch's trajectory, with what it serves and the gripper's timing.
+
+    fingers: positions (rad) of FINGER_NAMES at every sample (N, 3): open until the grasp,
+    closing during the grasp dwell, closed while carried, opening during the release dwell.
+    release_time: time (s from the start) when the hand is at rest at the release.
+    """
 
     task: str = ''
     part: str = ''
     slot: str = ''
+    destination: str = HANDOVER
+    release_time: float = 0.0
+    fingers: np.ndarray | None = None
+    finger_names: tuple = FINGER_NAMES
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One way through a fetch's fixed part (pre-grasp to retreat), in canonical turns.
+
+    paths: approach, lift, place and retreat lines (JointPath); pieces: their (end, speed
+    cap) lists; blends: the tool speeds (m/s) leaving the lift and entering the place line;
+    carry: the ruckig joint segment between them; poses: the tool pose of each Cartesian
+    waypoint; durations: the fixed part's duration (s) per approach entry speed (0: the free
+    segment stops at the pre-grasp); low, high: each joint's extremes over the chain.
+    """
+
+    paths: tuple
+    pieces: tuple
+    blends: tuple
+    carry: object
+    poses: dict
+    durations: dict
+    low: np.ndarray
+    high: np.ndarray
+    samples: dict = field(default_factory=dict)  # sampled fixed part per entry speed, on use
+
+
+@dataclass(frozen=True)
+class Destination:
+    """Where the part leaves the hand: a point (m), the part's yaw (rad), offsets (m), dwell (s).
+
+    base: whether point is where the part's base goes (the tool is then the part's grasp
+    height above it) or the tool's own point. approach: carry waypoint = release + approach;
+    retreat: retreat waypoint = release + retreat; dwell: time at rest at the release.
+    """
+
+    name: str
+    point: np.ndarray
+    base: bool
+    yaw: float
+    approach: np.ndarray
+    retreat: np.ndarray
+    dwell: float
 
 
 class FetchPlanner:
     """Plans fetches of the part types of one task of a workcell for one arm.
 
-    Building it solves (and caches) the IK of every slot of every task of the workcell, so a
-    slot the arm cannot reach fails here with a WorkcellError naming it. `next_slot[part]` is
-    the index of the slot the next fetch of that part takes (in turn, wrapping around).
+    Building it solves (and caches) the candidates of every slot of every task of the
+    workcell to the handover, so a slot the arm cannot reach fails here with a WorkcellError
+    naming it; the candidates to a tray slot are solved on first use (a PlanningError names
+    the slot if none passes). `next_slot[part]` is the index of the slot the next
+    fetch of that part takes (in turn, wrapping around). checks: callables run on every
+    validated fetch (for example collision checks); one raising PlanningError makes the
+    planner try once more with the lift waypoint (the start of the carry) raised by
+    safety.via_raise, then fail with the first error if a check refuses that too.
     """
 
-    def __init__(self, workcell: Workcell, arm: Arm, task: str | None = None):
+    def __init__(
+        self,
+        workcell: Workcell,
+        arm: Arm,
+        task: str | None = None,
+        checks: Sequence[Check] = (),
+    ):
         """Planner for task (None: the workcell's default task)."""
         self.workcell = workcell
         self.arm = arm
+        self.checks = tuple(checks)
         self.task = task or workcell.default_task
         if self.task not in workcell.tasks:
             raise WorkcellError(
@@ -86,122 +209,718 @@ class FetchPlanner:
         )
         if not kinematics.within_limits(arm, workcell.home):
             raise WorkcellError(f'workcell {workcell.path}: home is outside the joint limits')
+        self.zones = np.array(
+            [workcell.handover.pose[:3, 3]] + [slot.position for slot in workcell.tray]
+        )
+        self.destinations = {HANDOVER: self._handover()} | {
+            slot.name: self._tray_slot(slot) for slot in workcell.tray
+        }
+        self.grasps = {}
         self.cache = {}
         self.next_slot = {name: 0 for name in self.parts}
         for task, parts in workcell.tasks.items():
             for part in parts.values():
                 for slot in part.slots:
-                    try:
-                        self.slot_solution(task, part, slot)
-                    except PlanningError as exc:
-                        raise WorkcellError(
-                            f'workcell {workcell.path}: task {task}: {exc}'
-                        ) from None
+                    for destination in (HANDOVER,):
+                        try:
+                            self.candidates(task, part, slot, destination)
+                        except PlanningError as exc:
+                            raise WorkcellError(
+                                f'workcell {workcell.path}: task {task}: {exc}'
+                            ) from None
 
     @classmethod
     def from_files(
-        cls, workcell: str | None = None, urdf: str | None = None, task: str | None = None
+        cls,
+        workcell: str | None = None,
+        urdf: str | None = None,
+        task: str | None = None,
+        checks: Sequence[Check] = (),
     ) -> FetchPlanner:
         """Planner from a workcell YAML and a URDF (None: the bundled files)."""
         cell = load_workcell(workcell)
         arm = kinematics.load_arm(str(urdf or bundled_path(ARM_URDF)))
-        return cls(cell, arm, task)
+        return cls(cell, arm, task, checks)
 
-    def slot_solution(self, task: str, part: PartType, slot: Slot) -> SlotSolution:
-        """The cached IK chain of a slot, solved from home on first use."""
-        key = (task, part.name, slot.name)
+    # -- candidates (cached per slot and destination) -------------------------------------
+
+    def candidates(
+        self, task: str, part: PartType, slot: Slot, destination: str, raise_by: float = 0.0
+    ) -> list:
+        """The cached candidates of a slot and destination (carry raised by raise_by, m)."""
+        key = (task, part.name, slot.name, destination, raise_by)
         if key not in self.cache:
-            self.cache[key] = self.solve_slot(part, slot, self.workcell.home)
+            self.cache[key] = self._solve_candidates(
+                task, part, slot, self.destinations[destination], raise_by
+            )
         return self.cache[key]
 
-    def solve_slot(self, part: PartType, slot: Slot, reference: np.ndarray) -> SlotSolution:
-        """IK of the slot's waypoints, each seeded by the previous solution (first: reference)."""
-        grasps = grasp_poses(part, slot)
-        handover = self.workcell.handover
-        # (name, target alternatives, whether it keeps the tool rotation chosen at the pre-grasp)
-        stages = [
-            ('pre_grasp', translated(grasps, -part.approach_distance * grasps[:, :3, 2]), False),
-            ('grasp', grasps, True),
-            ('lift', translated(grasps, np.array([0.0, 0.0, part.lift_height])), True),
-            ('carry', translated(handover.pose[None], handover.approach), False),
-            ('release', handover.pose[None], False),
-            ('retreat', translated(handover.pose[None], handover.retreat), False),
-        ]
-        joints, poses = [], []
-        previous, rotation = np.asarray(reference, dtype=np.float64), 0
-        for name, targets, keeps_rotation in stages:
-            if keeps_rotation:
-                targets = targets[rotation : rotation + 1]
-            try:
-                previous, chosen = kinematics.solve_ik(
-                    self.arm, targets, previous, self.restarts, self.workcell.ik
-                )
-            except IKError as exc:
-                raise PlanningError(
-                    f"slot '{slot.name}' of part '{part.name}': {name} pose unreachable: {exc}"
-                ) from None
-            if name == 'pre_grasp':
-                rotation = chosen
-            joints.append(previous)
-            poses.append(targets[chosen])
-        return SlotSolution(joints=np.array(joints), poses=np.array(poses))
+    def grasp_branches(self, task: str, part: PartType, slot: Slot) -> tuple:
+        """Distinct valid IK solutions (B, 6) of a slot's grasp poses and their rotation index."""
+        key = (task, part.name, slot.name)
+        if key not in self.grasps:
+            self.grasps[key] = self._solve_grasps(part, slot)
+        return self.grasps[key]
 
-    def plan(self, part: str, start=None, slot: int | None = None) -> FetchTrajectory:
+    def _solve_grasps(self, part: PartType, slot: Slot) -> tuple:
+        """Random-restart IK of every grasp rotation; up to BRANCHES distinct ones each."""
+        joints, index = self._branches(grasp_poses(part, slot))
+        if not len(joints):
+            raise PlanningError(
+                f"slot '{slot.name}' of part '{part.name}': grasp pose unreachable: "
+                'no IK solution within joint limits and away from singularities'
+            )
+        return joints, index
+
+    def _branches(self, targets: np.ndarray) -> tuple:
+        """Up to BRANCHES distinct valid IK solutions (B, 6) per target, and their target index.
+
+        One batched random-restart solve; distinct: 0.1 rad apart, whole turns aside.
+        """
+        home = self.workcell.home
+        seeds = np.vstack([home[None], self.restarts])
+        solutions, converged = kinematics.ik_candidates(self.arm, targets, seeds, self.workcell.ik)
+        shifted = kinematics.shift_turns(solutions, home, self.arm.lower, self.arm.upper)
+        position, rotation = kinematics.pose_errors(
+            kinematics.forward(self.arm, shifted), targets[:, None]
+        )
+        settings = self.workcell.ik
+        valid = (
+            converged
+            & kinematics.within_limits(self.arm, shifted)
+            & ~kinematics.near_singular(shifted, settings.singularity_margin)
+            & (position <= settings.position_tolerance)
+            & (rotation <= settings.rotation_tolerance)
+        )
+        joints, index = [], []
+        for r in range(len(targets)):
+            kept = []
+            for q in shifted[r][valid[r]]:
+                wrapped = np.remainder(q, kinematics.TWO_PI)
+                apart = [
+                    np.abs(np.remainder(wrapped - k + math.pi, kinematics.TWO_PI) - math.pi).max()
+                    for k in kept
+                ]
+                if min(apart, default=math.inf) > 0.1:
+                    kept.append(wrapped)
+                    joints.append(q)
+                    index.append(r)
+                if len(kept) == BRANCHES:
+                    break
+        return np.array(joints).reshape(-1, 6), np.array(index, dtype=int)
+
+    def _solve_candidates(
+        self, task: str, part: PartType, slot: Slot, destination: Destination, raise_by: float
+    ) -> list:
+        """Pair every grasp branch with every release branch of the same tool rotation.
+
+        The approach and lift lines are followed from each grasp branch, the place and
+        retreat lines from each release branch (random-restart IK of the release poses, the
+        part turned by release_turns); the carry between lift and carry waypoints is a
+        joint-space ruckig segment blended into both lines (entered and left at the lines'
+        blend speeds), kept only if the tool stays within max_tilt of down at every sample
+        (coarse here, every sample in validate).
+        """
+        starts, rotation_index = self.grasp_branches(task, part, slot)
+        grasps = grasp_poses(part, slot)[rotation_index]
+        settings = self.workcell.ik
+        follow = kinematics.follow_path
+        pre = translated(grasps, -part.approach_distance * grasps[:, :3, 2])
+        s_approach, approach_targets = line_poses(pre, grasps)
+        approach_joints, approach_ok = follow(
+            self.arm, approach_targets[:, ::-1], starts, settings, MAX_KNOT_STEP
+        )
+        lifted = translated(grasps, np.array([0.0, 0.0, part.lift_height + raise_by]))
+        s_lift, lift_targets = line_poses(grasps, lifted)
+        lift_joints, lift_ok = follow(self.arm, lift_targets, starts, settings, MAX_KNOT_STEP)
+        grasp_ok = approach_ok & lift_ok
+        # release poses: the grasp rotations present, each turned by every release turn
+        rotations = sorted(set(rotation_index[grasp_ok].tolist()))
+        turns = release_turns(destination.yaw - slot.yaw)
+        point = destination.point + np.array([0.0, 0.0, part.grasp_height * destination.base])
+        base = grasp_poses(part, slot)
+        targets = np.array(
+            [turned_pose(base[r], t, point) for r in rotations for t in turns]
+        ).reshape(-1, 4, 4)
+        release_joints, release_index = self._branches(targets)
+        if not len(release_joints) or not grasp_ok.any():
+            raise PlanningError(
+                f"slot '{slot.name}' of part '{part.name}' to {destination.name}: grasp or "
+                'release unreachable within joint limits and away from singularities'
+            )
+        releases = targets[release_index]
+        corners = part_corners(part, slot, grasps)
+        hull = part_hull(corners)
+        release_rotation = np.array(rotations)[release_index // len(turns)]
+        speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
+        s_retreat, retreat_targets = line_poses(
+            releases, translated(releases, destination.retreat)
+        )
+        retreat_joints, retreat_ok = follow(
+            self.arm, retreat_targets, release_joints, settings, MAX_KNOT_STEP
+        )
+        grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
+        for offset in self._outside_zones(point, hull, destination.approach):
+            carry_points = translated(releases, offset)
+            s_place, place_targets = line_poses(carry_points, releases)
+            place_back, place_ok = follow(
+                self.arm, place_targets[:, ::-1], release_joints, settings, MAX_KNOT_STEP
+            )
+            found = []
+            for g, b in self._pairs(
+                lift_joints[:, -1],
+                place_back[:, -1],
+                grasp_ok,
+                place_ok & retreat_ok,
+                rotation_index,
+                release_rotation,
+            ):
+                if g not in grasp_side:
+                    grasp_side[g] = (
+                        self._line(
+                            s_approach, approach_joints[g, ::-1], approach_targets[g], None, speed
+                        ),
+                        self._line(s_lift, lift_joints[g], lift_targets[g], corners[g], speed),
+                    )
+                candidate = self._pair(
+                    *grasp_side[g],
+                    (s_place, place_back[b, ::-1], place_targets[b], corners[g]),
+                    (s_retreat, retreat_joints[b], retreat_targets[b]),
+                    speed,
+                    self.workcell.gripper.closing_time + destination.dwell,
+                    {
+                        'pre_grasp': pre[g],
+                        'grasp': grasps[g],
+                        'lift': lifted[g],
+                        'carry': carry_points[b],
+                        'release': releases[b],
+                        'retreat': retreat_targets[b, -1],
+                    },
+                )
+                if candidate is not None:
+                    found.append(candidate)
+                if len(found) == MAX_PAIRS:
+                    break
+            if found:
+                return found
+        raise PlanningError(
+            f"slot '{slot.name}' of part '{part.name}' to {destination.name}: no IK branch "
+            'and rotation follows the whole chain (pre_grasp to retreat) within joint '
+            'limits, away from singularities and with the part upright'
+        )
+
+    def _pairs(self, lifts, carries, grasp_ok, release_ok, grasp_rotation, release_rotation):
+        """(grasp, release) branch pairs worth timing.
+
+        Per grasp branch the PAIRS_PER_GRASP release branches of its rotation nearest in time
+        (slowest joint at full speed, whole turns aside) from its lift to their carry waypoint,
+        nearest first: the caller keeps the first MAX_PAIRS that pass (timing a pair costs
+        about 2 ms: this bounds a slot's first plan).
+        """
+        pairs = []
+        for g in np.flatnonzero(grasp_ok):
+            options = np.flatnonzero(release_ok & (release_rotation == grasp_rotation[g]))
+            if not len(options):
+                continue
+            targets = kinematics.shift_turns(
+                carries[options], lifts[g], self.arm.lower, self.arm.upper
+            )
+            bound = np.max(np.abs(targets - lifts[g]) / self.limits.velocity, axis=1)
+            pairs += [(bound[k], g, options[k]) for k in np.argsort(bound)[:PAIRS_PER_GRASP]]
+        return [(g, b) for _, g, b in sorted(pairs)]
+
+    def _outside_zones(self, point: np.ndarray, hull: np.ndarray, approach: np.ndarray):
+        """Approach offsets whose carry waypoint is outside every zone, shortest first.
+
+        Along the configured direction and the approach_directions around it, each the
+        shortest clear one at least as long as configured. hull: points bounding the carried
+        part around the tool point (part_hull), so that the joint-space carry segment never
+        starts or ends with the part near the person.
+        """
+        offsets = []
+        lengths = np.arange(float(np.linalg.norm(approach)), MAX_APPROACH, KNOT_SPACING / 2)
+        limit = (self.workcell.safety.person_radius + ZONE_MARGIN) ** 2
+        for direction in approach_directions(approach):
+            points = point + lengths[:, None, None] * direction + hull  # (L, M, 3)
+            gaps = points[:, :, None] - self.zones
+            clear = (np.einsum('lmzk,lmzk->lmz', gaps, gaps) >= limit).all(axis=(1, 2))
+            if clear.any():
+                length = float(lengths[np.argmax(clear)])
+                offsets.append((length, len(offsets), length * direction))
+        if not offsets:
+            raise PlanningError(
+                f'no carry waypoint within {MAX_APPROACH} m of {point.round(3).tolist()} is '
+                'outside the person zones'
+            )
+        return [offset for _, _, offset in sorted(offsets, key=lambda o: o[:2])]
+
+    def _clear_of_zones(self, points: np.ndarray) -> bool:
+        """Whether points (..., 3) keep ZONE_MARGIN outside every person zone."""
+        distance = np.linalg.norm(points[..., None, :] - self.zones, axis=-1)
+        return bool(distance.min() >= self.workcell.safety.person_radius + ZONE_MARGIN)
+
+    def _slow_near_person(self, carry, corners: np.ndarray) -> bool:
+        """Whether a carry segment moves the tool and the part slowly near the person.
+
+        At every sample, the tool point and the part's corners (8, 3, tool frame).
+        """
+        positions = sample_segment(carry, self.workcell.sample_period)[0]
+        tools = kinematics.forward(self.arm, positions)
+        points = np.concatenate(
+            [
+                tools[:, None, :3, 3],
+                (tools[:, None, :3, :3] @ corners[None, :, :, None])[..., 0]
+                + tools[:, None, :3, 3],
+            ],
+            axis=1,
+        )
+        speeds = self._zone_speeds(points)
+        return bool(
+            speeds.max(initial=0.0) <= SPEED_MARGIN * self.workcell.safety.person_max_speed
+        )
+
+    def _line(self, s, joints, poses, corners, speed) -> tuple:
+        """A Cartesian line as (JointPath, pieces), the pieces capped near the person."""
+        return JointPath.through(s, joints), self._pieces(s, poses, corners, speed, ())
+
+    def _pair(self, approach, lift, place, retreat, speed, dwell, poses):
+        """The candidate joining a grasp branch's lines to a release branch's, or None."""
+        period = self.workcell.sample_period
+        lift_path, lift_pieces = lift
+        q_lift = lift_path.joints[-1]
+        s_place, place_joints, place_targets, corners = place
+        shift = (
+            kinematics.shift_turns(place_joints[0], q_lift, self.arm.lower, self.arm.upper)
+            - place_joints[0]
+        )
+        place_path, place_pieces = self._line(
+            s_place, place_joints + shift, place_targets, corners, speed
+        )
+        s_retreat, retreat_joints, retreat_targets = retreat
+        retreat_line = self._line(s_retreat, retreat_joints + shift, retreat_targets, None, speed)
+        chain = np.concatenate(
+            [approach[0].joints, lift_path.joints, place_path.joints, retreat_line[0].joints]
+        )
+        if not kinematics.within_limits(self.arm, chain).all():
+            return None
+        leave = self._entry_speed(lift_path, lift_pieces, at_end=True)
+        enter = self._entry_speed(place_path, place_pieces)
+        try:
+            timed = [
+                time_path(lift_path, list(lift_pieces), self.limits, period, end_speed=leave),
+                time_path(place_path, list(place_pieces), self.limits, period, enter),
+                time_path(*retreat_line[:1], list(retreat_line[1]), self.limits, period),
+            ]
+            carry = segment(
+                q_lift,
+                place_path.joints[0],
+                self.limits,
+                period,
+                target_velocity=place_path.spline(0.0, 1) * enter,
+                target_acceleration=place_path.spline(0.0, 2) * enter**2,
+                current_velocity=lift_path.spline(lift_path.length, 1) * leave,
+                current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
+            )
+        except TrajectoryError:
+            return None
+        times = np.linspace(0.0, carry.duration, TILT_SAMPLES)
+        coarse = np.stack([_positions(profile, times) for profile in carry.profiles[0]], axis=1)
+        tools = kinematics.forward(self.arm, coarse)
+        if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
+            return None
+        limits = self.limits
+        for k in range(SLOWDOWNS):
+            if self._slow_near_person(carry, place[3]):
+                break
+            limits = scaled(self.limits, SLOWER ** (k + 1))
+            try:
+                carry = segment(
+                    q_lift,
+                    place_path.joints[0],
+                    limits,
+                    period,
+                    target_velocity=place_path.spline(0.0, 1) * enter,
+                    target_acceleration=place_path.spline(0.0, 2) * enter**2,
+                    current_velocity=lift_path.spline(lift_path.length, 1) * leave,
+                    current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
+                )
+            except TrajectoryError:
+                return None  # the blends are too fast for a carry this slow
+        else:
+            return None
+        rest = sum(t.duration for t in timed) + carry.duration + dwell
+        approach_path, approach_pieces = approach
+        durations = {}
+        for entry in {0.0, self._entry_speed(approach_path, approach_pieces)}:
+            try:
+                durations[entry] = (
+                    rest
+                    + time_path(
+                        approach_path, list(approach_pieces), self.limits, period, entry
+                    ).duration
+                )
+            except TrajectoryError:
+                continue  # too short to stop from that speed
+        if not durations:
+            return None
+        return Candidate(
+            paths=(approach_path, lift_path, place_path, retreat_line[0]),
+            pieces=(approach_pieces, lift_pieces, place_pieces, retreat_line[1]),
+            blends=(leave, enter),
+            carry=carry,
+            poses=poses,
+            durations=durations,
+            low=chain.min(axis=0),
+            high=chain.max(axis=0),
+        )
+
+    def _pieces(
+        self,
+        s: np.ndarray,
+        poses: np.ndarray,
+        corners,
+        cap: float,
+        marks: tuple,
+    ) -> tuple:
+        """(end, speed cap) pieces of a path, capped near the person.
+
+        Capped from the knot before its first point in a person zone (the tool, or a corner
+        of the carried part) to the knot after its last; also split at marks.
+        """
+        points = poses[:, None, :3, 3]
+        if corners is not None:
+            world = poses[:, None, :3, :3] @ corners[None, :, :, None]
+            points = np.concatenate([points, world[..., 0] + poses[:, None, :3, 3]], axis=1)
+        distance = np.linalg.norm(points[:, :, None] - self.zones[None, None], axis=-1)
+        inside = np.flatnonzero((distance <= self.workcell.safety.person_radius).any(axis=(1, 2)))
+        bounds = set(marks)
+        zone = None
+        if len(inside):
+            zone = (s[max(inside[0] - 1, 0)], s[min(inside[-1] + 1, len(s) - 1)])
+            # a short free piece gains little and ruckig may find no whole-period profile
+            zone = (
+                0.0 if zone[0] < MIN_PIECE else zone[0],
+                float(s[-1]) if s[-1] - zone[1] < MIN_PIECE else zone[1],
+            )
+            bounds |= set(zone)
+        ends = sorted(b for b in bounds if 1e-9 < b < s[-1] - 1e-9) + [float(s[-1])]
+        starts = [0.0] + ends[:-1]
+        return tuple(
+            (
+                float(end),
+                cap
+                if zone is not None and begin < zone[1] - 1e-9 and end > zone[0] + 1e-9
+                else math.inf,
+            )
+            for begin, end in zip(starts, ends)
+        )
+
+    def _entry_speed(self, path: JointPath, pieces: tuple, at_end: bool = False) -> float:
+        """Tool speed (m/s) at which a joint segment blends into a line (or out of it).
+
+        Half the line's own speed limit at that end (by joint limits and the person's zone),
+        and no more than it can reach from rest over its length: that saves most of the stop
+        at the waypoint while leaving the line room to brake (or to speed up).
+        """
+        ends = [0.0] + [end for end, _ in pieces]
+        k = len(pieces) - 1 if at_end else 0
+        speed, acceleration, _ = piece_limits(
+            path, ends[k], ends[k + 1], self.limits, pieces[k][1]
+        )
+        return 0.5 * min(speed, math.sqrt(acceleration * path.length))
+
+    # -- planning -------------------------------------------------------------------------
+
+    def plan(
+        self, part: str, start=None, slot: int | None = None, destination: str = HANDOVER
+    ) -> FetchTrajectory:
         """Validated trajectory fetching one part of this type, from start joints (None: home).
 
         slot: index into the part's slots; None takes the next one in turn and advances it.
-        Raises PlanningError, and returns nothing, when the fetch cannot be planned.
+        destination: 'handover' or a tray slot name. The trajectory ends at rest at the
+        retreat. Raises PlanningError, and returns nothing, when the fetch cannot be planned
+        or a check refuses it (after one more try with the lift raised by safety.via_raise).
         """
         spec = self._part_type(part)
         begin = self._start_state(start)
         index = self.next_slot[part] if slot is None else self._slot_index(spec, slot)
-        chosen = spec.slots[index]
-        solution = self.slot_solution(self.task, spec, chosen)
-        joints = solution.joints + (
-            kinematics.shift_turns(solution.joints[0], begin, self.arm.lower, self.arm.upper)
-            - solution.joints[0]
-        )
-        if not kinematics.within_limits(self.arm, joints).all():
-            solution = self.solve_slot(spec, chosen, begin)  # turns too far from the cached chain
-            joints = solution.joints
-        goals = [
-            Goal(name, q, target, self._dwell(name))
-            for name, q, target in zip(CARTESIAN_WAYPOINTS, joints, solution.poses)
-        ]
-        home = kinematics.shift_turns(
-            self.workcell.home, joints[-1], self.arm.lower, self.arm.upper
-        )
-        goals.append(Goal('home', home, kinematics.forward(self.arm, home)))
-        try:
-            trajectory = chain_goals(
-                begin, goals, self.limits, self.workcell.sample_period, JOINT_NAMES
+        if destination not in self.destinations:
+            raise PlanningError(
+                f"unknown destination '{destination}' (valid: {', '.join(self.destinations)})"
             )
-        except TrajectoryError as exc:
-            raise PlanningError(f'fetch of {part}: {exc}') from None
-        trajectory = FetchTrajectory(
-            **{f.name: getattr(trajectory, f.name) for f in fields(Trajectory)},
-            task=self.task,
-            part=part,
-            slot=chosen.name,
-        )
-        self.validate(trajectory)
+        trajectory = self._checked(spec, spec.slots[index], destination, begin, 0.0)
+        if isinstance(trajectory, PlanningError):
+            raised = self._checked(
+                spec, spec.slots[index], destination, begin, self.workcell.safety.via_raise
+            )
+            if isinstance(raised, PlanningError):
+                raise trajectory
+            trajectory = raised
         if slot is None:
             self.next_slot[part] = (index + 1) % len(spec.slots)
         return trajectory
 
-    def validate(self, trajectory: Trajectory) -> None:
-        """Raise PlanningError unless the trajectory keeps every limit and reaches every waypoint.
+    def _checked(
+        self, spec: PartType, slot: Slot, destination: str, begin: np.ndarray, raise_by: float
+    ):
+        """The validated fetch, or the PlanningError of the first check that refuses it."""
+        trajectory = self._plan(spec, slot, destination, begin, raise_by)
+        for check in self.checks:
+            try:
+                check(trajectory)
+            except PlanningError as exc:
+                return exc
+        return trajectory
 
-        Reaching: the sample at each waypoint equals its joints, and the tool is within 1 mm and
-        1 degree of the waypoint's pose; a fetch must include the handover.
+    def _plan(
+        self, spec: PartType, slot: Slot, destination: str, begin: np.ndarray, raise_by: float
+    ) -> FetchTrajectory:
+        """The fastest candidate from begin, assembled into one trajectory."""
+        candidates = self.candidates(self.task, spec, slot, destination, raise_by)
+        shifts, valid = self._turns(candidates, begin)
+        pre = np.array([c.paths[0].joints[0] for c in candidates]) + shifts
+        bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=1)
+        options = [
+            (bounds[i] + fixed, k, candidates[i], shifts[i], entry)
+            for i in np.flatnonzero(valid)
+            for k, (entry, fixed) in enumerate(candidates[i].durations.items())
+        ]
+        options.sort(key=lambda option: option[:2])
+        timed = []
+        for bound, _, candidate, shift, entry in options:
+            if len(timed) >= ASSEMBLY_TRIES and bound >= min(t[0] for t in timed):
+                break
+            try:
+                free = self._free_segment(begin, candidate, shift, entry)
+            except TrajectoryError:
+                continue
+            timed.append(
+                (
+                    free.duration + candidate.durations[entry],
+                    len(timed),
+                    candidate,
+                    shift,
+                    entry,
+                    free,
+                )
+            )
+        timed.sort(key=lambda option: option[:2])
+        failure = 'no candidate chain can be reached from the start within the joint limits'
+        for _, _, candidate, shift, entry, free in timed[:ASSEMBLY_TRIES]:
+            try:
+                trajectory = self._assemble(
+                    spec, slot, destination, begin, candidate, shift, entry, free
+                )
+                self.validate(trajectory)
+                return trajectory
+            except (TrajectoryError, PlanningError) as exc:
+                failure = str(exc)  # its samples break a limit or a rule: the next fastest
+        raise PlanningError(
+            f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {failure}"
+        )
+
+    def _turns(self, candidates: list, begin: np.ndarray) -> tuple:
+        """Whole-turn shifts (C, 6) of chains, and whether each chain has one.
+
+        Each shift puts the chain's pre-grasp next to begin with the whole chain within limits.
+        """
+        pre = np.array([c.paths[0].joints[0] for c in candidates])
+        low = np.array([c.low for c in candidates])
+        high = np.array([c.high for c in candidates])
+        base = np.round((begin - pre) / kinematics.TWO_PI)
+        shifts = kinematics.TWO_PI * (base[..., None] + np.arange(-2.0, 3.0))
+        inside = (low[..., None] + shifts >= self.arm.lower[:, None]) & (
+            high[..., None] + shifts <= self.arm.upper[:, None]
+        )
+        cost = np.abs(pre[..., None] + shifts - begin[:, None]) + np.where(inside, 0.0, np.inf)
+        best = np.take_along_axis(shifts, np.argmin(cost, axis=-1)[..., None], axis=-1)[..., 0]
+        return best, inside.any(axis=-1).all(axis=-1)
+
+    def _free_segment(
+        self, begin: np.ndarray, candidate: Candidate, shift: np.ndarray, entry: float, slow=1.0
+    ):
+        """Ruckig segment from rest at begin to the pre-grasp, arriving at the entry speed."""
+        path = candidate.paths[0]
+        return segment(
+            begin,
+            path.joints[0] + shift,
+            scaled(self.limits, slow),
+            self.workcell.sample_period,
+            target_velocity=path.spline(0.0, 1) * entry,
+            target_acceleration=path.spline(0.0, 2) * entry**2,
+        )
+
+    def _fixed_samples(self, candidate: Candidate, entry: float) -> tuple:
+        """Sampled approach, lift, carry, place and retreat (cached per entry speed).
+
+        The approach and retreat are slowed (by SLOWER) until their samples keep every joint
+        limit; the lift and place lines keep the speeds the carry blends at, and fail
+        (TrajectoryError: the planner takes its next candidate) if they break one.
+        """
+        if entry not in candidate.samples:
+            period = self.workcell.sample_period
+            leave, enter = candidate.blends
+            speeds = ((entry, 0.0), (0.0, leave), (enter, 0.0), (0.0, 0.0))
+            sampled = []
+            for i, (path, pieces, (first, last)) in enumerate(
+                zip(candidate.paths, candidate.pieces, speeds)
+            ):
+                retimed = i in (0, 3)
+                for k in range(SLOWDOWNS if retimed else 1):
+                    timing = time_path(
+                        path, list(pieces), self.limits, period, first, SLOWER**k, last
+                    )
+                    samples = sample_path(path, timing, period)[1:]
+                    if within_joint_limits(samples, self.limits, period):
+                        break
+                else:
+                    raise TrajectoryError('a Cartesian line cannot be timed within the limits')
+                sampled.append(samples)
+                if i == 1:
+                    carry = sample_segment(candidate.carry, period)
+                    carry[0][-1] = candidate.paths[2].joints[0]
+                    sampled.append(carry)
+            candidate.samples[entry] = tuple(sampled)
+        return candidate.samples[entry]
+
+    def _assemble(
+        self,
+        spec: PartType,
+        slot: Slot,
+        destination: str,
+        begin: np.ndarray,
+        candidate: Candidate,
+        shift: np.ndarray,
+        entry: float,
+        free,
+    ) -> FetchTrajectory:
+        """One trajectory from the free segment and the candidate's fixed part."""
+        period = self.workcell.sample_period
+        fixed = self._fixed_samples(candidate, entry)
+        for k in range(SLOWDOWNS):
+            positions, velocities, accelerations = sample_segment(free, period)
+            if len(positions):
+                positions[-1] = candidate.paths[0].joints[0] + shift
+            if not len(positions) or self._zone_speed_ok(positions):
+                break
+            fixed = self._fixed_samples(candidate, 0.0)  # a slowed segment arrives at rest
+            entry = 0.0
+            free = self._free_segment(begin, candidate, shift, 0.0, SLOWER ** (k + 1))
+        else:
+            raise TrajectoryError('the move to the pre-grasp is too fast near the person')
+        zero = np.zeros((1, 6))
+        parts = [(begin[None], zero, zero), (positions, velocities, accelerations)]
+        count = 1 + len(positions)
+        marks = {'pre_grasp': count - 1}
+        gripper = self.workcell.gripper
+        dwells = (gripper.closing_time, self.destinations[destination].dwell)
+        names = ('grasp', 'lift', 'carry', 'release', 'retreat')
+        for (q, v, a), name in zip(fixed, names):
+            parts.append((q + shift, v, a))
+            count += len(q)
+            marks[name] = count - 1
+            if name in ('grasp', 'release'):
+                hold = int(round(dwells[name == 'release'] / period))
+                held = np.zeros((hold, 6))
+                parts.append((np.repeat(q[-1:] + shift, hold, axis=0), held, held))
+                count += hold
+        positions, velocities, accelerations = (
+            np.concatenate([p[k] for p in parts]) for k in range(3)
+        )
+        times = period * np.arange(count)
+        waypoints = tuple(
+            Waypoint(
+                name,
+                float(times[marks[name]]),
+                marks[name],
+                positions[marks[name]].copy(),
+                candidate.poses[name],
+            )
+            for name in CARTESIAN_WAYPOINTS
+        )
+        release_time = float(times[marks['release']])
+        return FetchTrajectory(
+            joint_names=JOINT_NAMES,
+            times=times,
+            positions=positions,
+            velocities=velocities,
+            accelerations=accelerations,
+            waypoints=waypoints,
+            sample_period=period,
+            task=self.task,
+            part=spec.name,
+            slot=slot.name,
+            destination=destination,
+            release_time=release_time,
+            fingers=finger_positions(times, float(times[marks['grasp']]), release_time, gripper),
+        )
+
+    def plan_home(self, start) -> Trajectory:
+        """Validated rest-to-rest trajectory from start to home (the turn of home nearest it).
+
+        For the node to call when its queue has been empty for a while; slowed like the free
+        segments when the start is near the person.
+        """
+        begin = self._start_state(start)
+        home = kinematics.shift_turns(self.workcell.home, begin, self.arm.lower, self.arm.upper)
+        period = self.workcell.sample_period
+        for k in range(SLOWDOWNS):
+            try:
+                positions, velocities, accelerations = sample_segment(
+                    segment(begin, home, scaled(self.limits, SLOWER**k), period), period
+                )
+            except TrajectoryError as exc:
+                raise PlanningError(f'move home: {exc}') from None
+            if len(positions):
+                positions[-1] = home
+            if self._zone_speed_ok(np.vstack([begin[None], positions])):
+                break
+        else:
+            raise PlanningError('move home: too fast near the person at any speed tried')
+        zero = np.zeros((1, 6))
+        trajectory = Trajectory(
+            joint_names=JOINT_NAMES,
+            times=period * np.arange(1 + len(positions)),
+            positions=np.vstack([begin[None], positions]),
+            velocities=np.vstack([zero, velocities]),
+            accelerations=np.vstack([zero, accelerations]),
+            waypoints=(
+                Waypoint(
+                    'home',
+                    period * len(positions),
+                    len(positions),
+                    home,
+                    kinematics.forward(self.arm, home),
+                ),
+            ),
+            sample_period=period,
+        )
+        try:
+            check_limits(trajectory, self.limits)
+        except TrajectoryError as exc:
+            raise PlanningError(f'invalid trajectory home: {exc}') from None
+        return trajectory
+
+    # -- validation -----------------------------------------------------------------------
+
+    def validate(self, trajectory: FetchTrajectory) -> None:
+        """Raise PlanningError unless the fetch keeps every limit and every safety rule.
+
+        By forward kinematics at every sample: joint limits (check_limits); the tool within
+        1 mm and 1 degree of every Cartesian waypoint (whose sample equals its joints); the
+        approach, lift, place and retreat within 2 mm of their straight lines; the tool
+        pointing down within safety.max_tilt_deg from the grasp to the release (the carried
+        part upright); the tool, and every corner of the carried part, no faster than the
+        person's max_speed inside the person's zone. A fetch must have a grasp and a release.
         """
         try:
             check_limits(trajectory, self.limits)
         except TrajectoryError as exc:
             raise PlanningError(f'invalid trajectory: {exc}') from None
         names = [w.name for w in trajectory.waypoints]
-        if 'release' not in names:
-            raise PlanningError('invalid trajectory: it has no release waypoint')
+        for required in ('grasp', 'release'):
+            if required not in names:
+                raise PlanningError(f'invalid trajectory: it has no {required} waypoint')
         at = np.array([trajectory.positions[w.index] for w in trajectory.waypoints])
         if not np.allclose(at, [w.positions for w in trajectory.waypoints], rtol=0.0, atol=1e-9):
             raise PlanningError('invalid trajectory: a waypoint is not on the trajectory')
@@ -216,6 +935,105 @@ class FetchPlanner:
                     f'invalid trajectory: tool misses {names[i]} by {p * 1e3:.2f} mm, '
                     f'{math.degrees(r):.2f} deg'
                 )
+        tools = kinematics.forward(self.arm, trajectory.positions)
+        for first, last in (
+            ('pre_grasp', 'grasp'),
+            ('grasp', 'lift'),
+            ('carry', 'release'),
+            ('release', 'retreat'),
+        ):
+            if first in names and last in names:
+                a, b = trajectory.waypoint(first), trajectory.waypoint(last)
+                off = line_distance(tools[a.index : b.index + 1, :3, 3], a.pose, b.pose)
+                if off.max() > LINE_TOLERANCE:
+                    k = a.index + int(np.argmax(off))
+                    raise PlanningError(
+                        f'invalid trajectory: {first} to {last} leaves its line by '
+                        f'{off.max() * 1e3:.2f} mm at t={trajectory.times[k]:.2f} s'
+                    )
+        grasp, release = trajectory.waypoint('grasp').index, trajectory.waypoint('release').index
+        tilt = np.arccos(np.clip(-tools[grasp : release + 1, 2, 2], -1.0, 1.0))
+        if tilt.max() > self.workcell.safety.max_tilt + 1e-9:
+            k = grasp + int(np.argmax(tilt))
+            raise PlanningError(
+                f'invalid trajectory: the carried part tilts {math.degrees(tilt.max()):.1f} deg '
+                f'from upright at t={trajectory.times[k]:.2f} s (limit '
+                f'{math.degrees(self.workcell.safety.max_tilt):.1f} deg)'
+            )
+        self._check_zone_speed(trajectory, tools[:, None, :3, 3], 'tool')
+        spec = self.parts.get(trajectory.part)
+        slot = next((s for s in spec.slots if s.name == trajectory.slot), None) if spec else None
+        if slot is not None:
+            corners = part_corners(spec, slot, trajectory.waypoint('grasp').pose[None])[0]
+            carried = tools[grasp : release + 1]
+            points = carried[:, None, :3, :3] @ corners[None, :, :, None]
+            points = points[..., 0] + carried[:, None, :3, 3]
+            self._check_zone_speed(trajectory, points, 'carried part', offset=grasp)
+
+    def _zone_speeds(self, points: np.ndarray) -> np.ndarray:
+        """Highest speed (m/s) between samples of points (n, m, 3) in a person zone.
+
+        Over the m points, counting a step when the point is in a zone at either end.
+        """
+        period = self.workcell.sample_period
+        speed = np.linalg.norm(np.diff(points, axis=0), axis=-1) / period
+        offsets = points[:, :, None] - self.zones
+        near = (
+            np.einsum('nmzk,nmzk->nmz', offsets, offsets) <= self.workcell.safety.person_radius**2
+        ).any(axis=-1)
+        return np.where(near[:-1] | near[1:], speed, 0.0).max(axis=1, initial=0.0)
+
+    def _zone_speed_ok(self, joints: np.ndarray) -> bool:
+        """Whether the tool keeps the person's max_speed along joints (n, 6)."""
+        speeds = self._zone_speeds(kinematics.forward(self.arm, joints)[:, None, :3, 3])
+        return bool(speeds.max(initial=0.0) <= self.workcell.safety.person_max_speed)
+
+    def _check_zone_speed(
+        self, trajectory: Trajectory, points: np.ndarray, what: str, offset: int = 0
+    ) -> None:
+        """PlanningError if points (n, m, 3) of a trajectory go too fast near the person."""
+        speeds = self._zone_speeds(points)
+        limit = self.workcell.safety.person_max_speed
+        if speeds.max(initial=0.0) > limit * (1 + 1e-6):
+            k = offset + int(np.argmax(speeds))
+            raise PlanningError(
+                f'invalid trajectory: the {what} moves at {speeds.max():.3f} m/s near the person '
+                f'at t={trajectory.times[k]:.2f} s (limit {limit:.2f} m/s)'
+            )
+
+    # -- inputs ---------------------------------------------------------------------------
+
+    def _handover(self) -> Destination:
+        """The handover as a destination (its pose checked to point the tool down)."""
+        handover = self.workcell.handover
+        matrix = handover.pose
+        if matrix[2, 2] > -1.0 + 1e-9:
+            raise WorkcellError(
+                f'workcell {self.workcell.path}: handover.rpy_deg must point the tool straight '
+                'down ([180, 0, yaw]): the carried part stays upright'
+            )
+        return Destination(
+            name=HANDOVER,
+            point=matrix[:3, 3],
+            base=False,
+            yaw=math.atan2(matrix[1, 0], matrix[0, 0]),
+            approach=handover.approach,
+            retreat=handover.retreat,
+            dwell=handover.dwell,
+        )
+
+    def _tray_slot(self, slot: Slot) -> Destination:
+        """A tray slot as a destination: the grasp point above it, placed from above."""
+        tray = self.workcell.tray_motion
+        return Destination(
+            name=slot.name,
+            point=slot.position,
+            base=True,
+            yaw=slot.yaw,
+            approach=tray.approach,
+            retreat=tray.retreat,
+            dwell=self.workcell.gripper.closing_time,
+        )
 
     def _part_type(self, part: str) -> PartType:
         """The part type called part, or PlanningError."""
@@ -260,19 +1078,31 @@ class FetchPlanner:
             )
         return int(slot)
 
-    def _dwell(self, waypoint: str) -> float:
-        """Time at rest at a waypoint (s): fingers closing at the grasp, the person taking it."""
-        return {'grasp': self.workcell.grasp_dwell, 'release': self.workcell.handover.dwell}.get(
-            waypoint, 0.0
-        )
-
 
 def grasp_poses(part: PartType, slot: Slot) -> np.ndarray:
     """Top-down grasp poses (R, 4, 4) of a slot, one per allowed tool rotation."""
-    point = slot.position + np.array([0.0, 0.0, part.grasp_height])
+    return top_down_poses(slot.position + np.array([0.0, 0.0, part.grasp_height]), slot.yaw, part)
+
+
+def top_down_poses(point: np.ndarray, yaw: float, part: PartType) -> np.ndarray:
+    """Tool poses (R, 4, 4) pointing down at point, tool x at yaw turned by each rotation."""
     return kinematics.rotate_about_tool_axis(
-        kinematics.pose(point, [math.pi, 0.0, slot.yaw]), part.tool_rotations
+        kinematics.pose(point, [math.pi, 0.0, yaw]), part.tool_rotations
     )
+
+
+def turned_pose(pose: np.ndarray, turn: float, point: np.ndarray) -> np.ndarray:
+    """Pose turned about the vertical by turn (rad) and moved to point."""
+    cos, sin = math.cos(turn), math.sin(turn)
+    moved = np.array(pose, dtype=np.float64)
+    moved[:3, :3] = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]]) @ pose[:3, :3]
+    moved[:3, 3] = point
+    return moved
+
+
+def _positions(profile, times: np.ndarray) -> np.ndarray:
+    """Positions of one joint's ruckig profile at times (s)."""
+    return sample_profile(profile, times)[0]
 
 
 def translated(poses: np.ndarray, offset: np.ndarray) -> np.ndarray:
@@ -280,3 +1110,124 @@ def translated(poses: np.ndarray, offset: np.ndarray) -> np.ndarray:
     moved = np.array(poses, dtype=np.float64)
     moved[..., :3, 3] += offset
     return moved
+
+
+def line_poses(starts: np.ndarray, ends: np.ndarray) -> tuple:
+    """Knots along straight lines of equal length: arc lengths (K,) and poses (C, K, 4, 4).
+
+    The rotation stays that of starts; ends only give the positions.
+    """
+    length = float(np.linalg.norm(ends[0, :3, 3] - starts[0, :3, 3]))
+    s = np.linspace(0.0, length, max(2, math.ceil(length / KNOT_SPACING) + 1))
+    fraction = s / length
+    poses = np.repeat(starts[:, None], len(s), axis=1)
+    poses[..., :3, 3] = starts[:, None, :3, 3] + fraction[None, :, None] * (
+        ends[:, None, :3, 3] - starts[:, None, :3, 3]
+    )
+    return s, poses
+
+
+def release_turns(difference: float) -> np.ndarray:
+    """Yaw turns (rad) from grasp to release, each within half a turn either way.
+
+    The difference and the half turns next to it (a box is the same after half a turn).
+    """
+    base = math.remainder(difference, math.pi)
+    return np.array([t for t in (base - math.pi, base, base + math.pi) if abs(t) <= math.pi])
+
+
+def smoothstep(x: np.ndarray) -> tuple:
+    """Quintic 0..1 ramp with zero first and second derivatives at both ends, and its slope."""
+    x = np.clip(x, 0.0, 1.0)
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2), 30.0 * x**2 * (1.0 - x) ** 2
+
+
+def part_corners(part: PartType, slot: Slot, grasps: np.ndarray) -> np.ndarray:
+    """Corners (C, 8, 3) of the part's box in the tool frame of each grasp pose (C, 4, 4)."""
+    half = part.size / 2.0
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    local = signs * half + np.array([0.0, 0.0, half[2]])
+    cos, sin = math.cos(slot.yaw), math.sin(slot.yaw)
+    turn = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])
+    world = local @ turn.T + slot.position
+    inverse = np.linalg.inv(grasps)
+    return (inverse[:, None, :3, :3] @ world[None, :, :, None])[..., 0] + inverse[:, None, :3, 3]
+
+
+def approach_directions(approach: np.ndarray) -> list:
+    """Unit approach directions: the configured one and ones turned from it.
+
+    Turned about the vertical by 45 and 90 degrees either way, and raised by 30 and 60.
+    """
+    unit = approach / np.linalg.norm(approach)
+    azimuth = math.atan2(unit[1], unit[0])
+    elevation = math.asin(float(np.clip(unit[2], -1.0, 1.0)))
+    found = [unit]
+    for turn in (0.0, -math.pi / 4, math.pi / 4, -math.pi / 2, math.pi / 2):
+        for lift in (0.0, math.pi / 6, math.pi / 3):
+            a, e = azimuth + turn, min(elevation + lift, math.pi / 2)
+            found.append(
+                np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+            )
+    return found
+
+
+def part_hull(corners: np.ndarray) -> np.ndarray:
+    """Points (M, 3) bounding a carried part about the tool point, upright, any yaw.
+
+    The vertical cylinder about the tool axis through the corners (C, 8, 3) of every grasp
+    (tool frame, tool pointing down), sampled on 16 rays at 5 heights, and the tool point.
+    """
+    radius = float(np.linalg.norm(corners[..., :2], axis=-1).max())
+    heights = -corners[..., 2]  # tool z points down: tool-frame z is the depth below the tool
+    angles = np.linspace(0.0, kinematics.TWO_PI, 16, endpoint=False)
+    levels = np.linspace(heights.min(), heights.max(), 5)
+    ring = [(radius * math.cos(a), radius * math.sin(a)) for a in angles]
+    return np.array([[x, y, z] for x, y in ring for z in levels] + [[0.0, 0.0, 0.0]])
+
+
+def line_distance(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Distances (n,) of points (n, 3) from the segment between two poses' positions (m)."""
+    a, b = start[:3, 3], end[:3, 3]
+    along = np.clip((points - a) @ (b - a) / max(float((b - a) @ (b - a)), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(points - (a + along[:, None] * (b - a)), axis=-1)
+
+
+def finger_positions(times: np.ndarray, grasp: float, release: float, gripper) -> np.ndarray:
+    """Finger angles (N, 3): open, closing from the grasp, closed, opening from the release.
+
+    Each change follows the smoothstep ramp over the gripper's closing time.
+    """
+    closing, _ = smoothstep((times - grasp) / gripper.closing_time)
+    opening, _ = smoothstep((times - release) / gripper.closing_time)
+    share = closing - opening
+    angle = gripper.open + share * (gripper.closed - gripper.open)
+    return np.repeat(angle[:, None], len(FINGER_NAMES), axis=1)
+
+
+def scaled(limits: Limits, factor: float) -> Limits:
+    """Limits with velocity times factor, acceleration times its square, jerk its cube.
+
+    A rest-to-rest segment within them takes exactly 1/factor as long.
+    """
+    return Limits(
+        lower=limits.lower,
+        upper=limits.upper,
+        velocity=limits.velocity * factor,
+        acceleration=limits.acceleration * factor**2,
+        jerk=limits.jerk * factor**3,
+    )
+
+
+def within_joint_limits(samples: tuple, limits: Limits, period: float) -> bool:
+    """Whether samples (positions, velocities, accelerations) keep the limits.
+
+    Velocity, acceleration, and jerk from consecutive accelerations.
+    """
+    _, velocities, accelerations = samples
+    jerk = np.diff(accelerations, axis=0) / period
+    return bool(
+        np.all(np.abs(velocities) <= limits.velocity)
+        and np.all(np.abs(accelerations) <= limits.acceleration)
+        and np.all(np.abs(jerk) <= limits.jerk)
+    )

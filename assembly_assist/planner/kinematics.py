@@ -1,7 +1,10 @@
 """Kinematics of the Kinova Gen2 j2n6s300: URDF chain, FK, batched IK, whole-turn shifts, limits.
 
 Everything is float64. pytorch-kinematics (and torch) is imported lazily, on the first call
-that needs the chain, so that modules which only read configuration start quickly.
+that needs the chain, so that modules which only read configuration start quickly. It parses
+the URDF and runs the batched random-restart IK; forward kinematics, the Jacobian and the
+dense IK along Cartesian paths (`follow_path`) are our own numpy code on the joint origins it
+parsed (the same transforms, without torch's per-call overhead).
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ class Arm:
     joint_names: tuple
     lower: np.ndarray
     upper: np.ndarray
+    origins: np.ndarray  # (6, 4, 4): fixed transform from the parent frame to each joint
+    tool: np.ndarray  # (4, 4): fixed transform from the last joint to the tool link
 
 
 @dataclass(frozen=True)
@@ -74,19 +79,58 @@ def load_arm(urdf: str) -> Arm:
             f'{path}: every joint needs a limit with upper > lower '
             '(declare continuous joints revolute with wide limits)'
         )
-    lower.flags.writeable = False
-    upper.flags.writeable = False
-    return Arm(chain=chain, joint_names=names, lower=lower, upper=upper)
+    origins, tool = _fixed_transforms(chain)
+    for array in (lower, upper, origins, tool):
+        array.flags.writeable = False
+    return Arm(
+        chain=chain, joint_names=names, lower=lower, upper=upper, origins=origins, tool=tool
+    )
+
+
+def _fixed_transforms(chain) -> tuple:
+    """Joint origins (6, 4, 4) and the tool transform (4, 4) of a serial chain, axes z."""
+    transforms, current = [], np.eye(4)
+    for frame in chain._serial_frames:  # pytorch-kinematics keeps the parsed origins here
+        for offset in (frame.joint.offset, frame.link.offset):
+            if offset is not None:
+                current = current @ offset.get_matrix().numpy()[0]
+        if frame.joint.joint_type == 'revolute':
+            if not np.allclose(frame.joint.axis.numpy(), [0.0, 0.0, 1.0]):
+                raise KinematicsError(f'joint of {frame.name}: only z axes are supported')
+            transforms.append(current)
+            current = np.eye(4)
+    return np.array(transforms), current
 
 
 def forward(arm: Arm, q) -> np.ndarray:
     """Tool poses (..., 4, 4) in the base frame for joint vectors q (..., 6)."""
-    import torch
+    return _frames(arm, q)[1]
 
+
+def _frames(arm: Arm, q) -> tuple:
+    """Joint frames (..., 6, 4, 4) (after each origin, before its turn) and tool poses."""
     q = np.asarray(q, dtype=np.float64)
-    flat = torch.from_numpy(np.ascontiguousarray(q.reshape(-1, q.shape[-1])))
-    matrices = arm.chain.forward_kinematics(flat).get_matrix().numpy()
-    return matrices.reshape(q.shape[:-1] + (4, 4))
+    current = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
+    cos, sin = np.cos(q), np.sin(q)
+    joints = []
+    for i, origin in enumerate(arm.origins):
+        current = current @ origin
+        joints.append(current)
+        turned = current.copy()
+        c, s = cos[..., i, None], sin[..., i, None]
+        turned[..., :, 0] = c * current[..., :, 0] + s * current[..., :, 1]
+        turned[..., :, 1] = c * current[..., :, 1] - s * current[..., :, 0]
+        current = turned
+    return np.stack(joints, axis=-3), current @ arm.tool
+
+
+def jacobian(arm: Arm, q) -> tuple:
+    """Geometric Jacobians (..., 6, 6) (linear rows first, base frame) and the tool poses."""
+    joints, tool = _frames(arm, q)
+    axes = joints[..., :3, 2]
+    lever = tool[..., None, :3, 3] - joints[..., :3, 3]
+    linear = np.cross(axes, lever)
+    return np.concatenate([linear, axes], axis=-1).swapaxes(-1, -2), tool
 
 
 def pose(position, rpy) -> np.ndarray:
@@ -218,3 +262,77 @@ def random_configurations(arm: Arm, count: int, rng: np.random.Generator) -> np.
     low = np.maximum(arm.lower, 0.0)
     high = np.minimum(arm.upper, TWO_PI)
     return rng.uniform(low, high, size=(count, len(arm.joint_names)))
+
+
+def rotation_error(actual: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) turning actual (..., 3, 3) onto target, in the base frame.
+
+    From the skew part of the relative rotation: sin(angle) times the axis, which is the
+    rotation vector to first order (enough to steer a Newton step; the tolerances are
+    checked on it once it is small).
+    """
+    relative = target @ actual.swapaxes(-1, -2)
+    return 0.5 * np.stack(
+        [
+            relative[..., 2, 1] - relative[..., 1, 2],
+            relative[..., 0, 2] - relative[..., 2, 0],
+            relative[..., 1, 0] - relative[..., 0, 1],
+        ],
+        axis=-1,
+    )
+
+
+#: Newton steps per knot of follow_path: from the previous knot's solution (extrapolated) a
+#: knot a few centimetres on converges in two or three; more means the path is leaving reach.
+KNOT_ITERATIONS = 8
+
+
+def follow_path(
+    arm: Arm, targets: np.ndarray, start: np.ndarray, settings: IKSettings, max_step: float
+) -> tuple:
+    """Dense IK along paths: joints (C, K, 6) reaching targets (C, K, 4, 4) from start (C, 6).
+
+    Each knot is solved by damped least squares from the previous knot's solution (first
+    knot: start), so the solutions stay on start's branch. Returns the joints and, per path,
+    whether every knot converged within the settings' tolerances, stayed within the limits
+    and away from singularities, and moved no joint more than max_step (rad) between knots
+    (a larger step means the solution jumped to another branch).
+    """
+    count, knots = targets.shape[:2]
+    q = np.array(start, dtype=np.float64)
+    previous = q.copy()
+    joints = np.empty((count, knots, 6))
+    ok = np.ones(count, dtype=bool)
+    damping = np.eye(6) * 1e-6
+    for k in range(knots):
+        guess = q + (q - previous) if k > 1 else q
+        previous, q = q, guess
+        for _ in range(min(settings.iterations, KNOT_ITERATIONS)):
+            matrix, tool = jacobian(arm, q)
+            error = np.concatenate(
+                [
+                    targets[:, k, :3, 3] - tool[:, :3, 3],
+                    rotation_error(tool[:, :3, :3], targets[:, k, :3, :3]),
+                ],
+                axis=-1,
+            )
+            position = np.linalg.norm(error[:, :3], axis=-1)
+            rotation = np.linalg.norm(error[:, 3:], axis=-1)
+            done = (position <= settings.position_tolerance * 0.1) & (
+                rotation <= settings.rotation_tolerance * 0.1
+            )
+            if (done | ~ok).all():
+                break
+            square = matrix @ matrix.swapaxes(-1, -2) + damping
+            q = q + (matrix.swapaxes(-1, -2) @ np.linalg.solve(square, error[..., None]))[..., 0]
+        else:
+            ok &= (position <= settings.position_tolerance) & (
+                rotation <= settings.rotation_tolerance
+            )
+        ok &= np.all(np.isfinite(q), axis=-1)
+        joints[:, k] = q
+        if k:
+            ok &= np.abs(q - joints[:, k - 1]).max(axis=-1) <= max_step
+    ok &= within_limits(arm, joints).all(axis=-1)
+    ok &= ~near_singular(joints, settings.singularity_margin).any(axis=-1)
+    return joints, ok

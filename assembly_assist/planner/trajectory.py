@@ -1,16 +1,22 @@
-"""Jerk-limited joint trajectories: one offline ruckig rest-to-rest segment per pair of waypoints.
+"""Jerk-limited joint trajectories from offline ruckig segments, and timed Cartesian paths.
 
-Segments are time-optimal and time-synchronised across joints, with durations rounded up to
-whole sample periods (ruckig's discrete duration), so that the concatenated trajectory has
-uniform samples. The community ruckig ignores position limits: `check_limits` checks them.
+Free segments (`segment`) are time-optimal and time-synchronised across joints; they may end
+moving (ruckig Community honours target_velocity and target_acceleration). Paths (`JointPath`,
+`time_path`) are joint curves q(s) from dense IK along a Cartesian curve, s its arc length:
+a 1-DOF ruckig profile s(t) per piece times them, and the joints follow by the chain rule
+(q' s', q'' s'^2 + q' s''). Every duration is a whole number of sample periods (ruckig's
+discrete duration), so concatenated trajectories have uniform samples. The community ruckig
+ignores position limits: `check_limits` checks them, and every limit, on the final samples.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import ruckig
+from scipy.interpolate import CubicSpline
 
 #: Slack on limit checks, relative, for floating-point round-off in ruckig's profiles.
 LIMIT_SLACK = 1e-6
@@ -81,40 +87,72 @@ def rest_to_rest(
     start: np.ndarray, goal: np.ndarray, limits: Limits, period: float
 ) -> ruckig.Trajectory:
     """Time-optimal synchronised rest-to-rest segment, its duration a multiple of period."""
+    return segment(start, goal, limits, period)
+
+
+def segment(
+    start: np.ndarray,
+    goal: np.ndarray,
+    limits: Limits,
+    period: float,
+    target_velocity=None,
+    target_acceleration=None,
+    current_velocity=None,
+    current_acceleration=None,
+) -> ruckig.Trajectory:
+    """Time-optimal synchronised segment from start to goal, its duration whole periods.
+
+    target_velocity, target_acceleration: the state at goal; current_velocity,
+    current_acceleration: the state at start (None: at rest), so that the segment blends
+    into its neighbours without stopping.
+    """
     dofs = len(start)
     parameters = ruckig.InputParameter(dofs)
     parameters.current_position = list(map(float, start))
     parameters.target_position = list(map(float, goal))
+    if current_velocity is not None:
+        parameters.current_velocity = list(map(float, current_velocity))
+    if current_acceleration is not None:
+        parameters.current_acceleration = list(map(float, current_acceleration))
+    if target_velocity is not None:
+        parameters.target_velocity = list(map(float, target_velocity))
+    if target_acceleration is not None:
+        parameters.target_acceleration = list(map(float, target_acceleration))
     parameters.max_velocity = list(map(float, limits.velocity))
     parameters.max_acceleration = list(map(float, limits.acceleration))
     parameters.max_jerk = list(map(float, limits.jerk))
     parameters.duration_discretization = ruckig.DurationDiscretization.Discrete
-    segment = ruckig.Trajectory(dofs)
+    return _calculate(parameters, dofs, period)
+
+
+def _calculate(parameters: ruckig.InputParameter, dofs: int, period: float) -> ruckig.Trajectory:
+    """Run ruckig offline on parameters; TrajectoryError unless it succeeds."""
+    result_segment = ruckig.Trajectory(dofs)
     try:
-        result = ruckig.Ruckig(dofs, period).calculate(parameters, segment)
+        result = ruckig.Ruckig(dofs, period).calculate(parameters, result_segment)
     except ruckig.RuckigError as exc:  # invalid input such as NaN
         raise TrajectoryError(f'ruckig rejected the segment: {str(exc).strip()}') from None
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise TrajectoryError(f'ruckig failed on the segment: {result}')
-    return segment
+    return result_segment
 
 
-def sample_segment(segment: ruckig.Trajectory, period: float) -> tuple:
+def sample_segment(computed: ruckig.Trajectory, period: float) -> tuple:
     """Positions, velocities, accelerations (n, dof) at t = period, 2 period, ..., duration.
 
     Evaluates ruckig's seven-phase jerk profiles directly (vectorised), as at_time would.
     """
-    count = int(round(segment.duration / period))
+    count = int(round(computed.duration / period))
     times = period * np.arange(1, count + 1)
-    columns = [_sample_profile(profile, times) for profile in segment.profiles[0]]
+    columns = [sample_profile(profile, times) for profile in computed.profiles[0]]
     return tuple(np.stack([column[k] for column in columns], axis=1) for k in range(3))
 
 
-def _sample_profile(profile, times: np.ndarray) -> tuple:
+def sample_profile(profile, times: np.ndarray) -> tuple:
     """Position, velocity and acceleration of one joint's profile at times (s)."""
     if profile.brake.duration > 0.0 or profile.accel.duration > 0.0:
         raise TrajectoryError(
-            'ruckig returned a braking pre-profile: the segment does not start at rest'
+            'ruckig returned a braking pre-profile: the segment starts beyond a limit'
         )
     phase_ends = np.cumsum(profile.t)
     phase = np.minimum(np.searchsorted(phase_ends, times, side='right'), len(profile.t) - 1)
@@ -127,6 +165,179 @@ def _sample_profile(profile, times: np.ndarray) -> tuple:
     velocity = vel0 + tau * (acc0 + tau * jerk / 2.0)
     acceleration = acc0 + tau * jerk
     return position, velocity, acceleration
+
+
+#: Times the meeting speeds of a path's pieces are lowered when ruckig finds no profile.
+BOUNDARY_RETRIES = 4
+#: Shares of each joint's acceleration and jerk limit given to the chain-rule terms of a path:
+#: the curvature term q2 s1^2 and the tangential q1 s2 share the acceleration; q3 s1^3,
+#: 3 q2 s1 s2 and q1 s3 share the jerk (qn: n-th derivative of q(s), sn: of s(t)). The
+#: maxima of a piece rarely coincide, so the shares add up to more than one: the sampled
+#: result is checked, and slowed down when it breaks a limit (FetchPlanner does).
+PATH_SHARES = {'curvature': 0.7, 'acceleration': 0.7, 'jerk_third': 0.6, 'jerk_mixed': 0.6}
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """Joint curve q(s) through dense IK knots (K, 6) at arc lengths s (K,) of the tool path."""
+
+    s: np.ndarray
+    joints: np.ndarray
+    spline: CubicSpline
+
+    @classmethod
+    def through(cls, s: np.ndarray, joints: np.ndarray) -> JointPath:
+        """Cubic spline (twice continuously differentiable) through the knots."""
+        return cls(s=s, joints=joints, spline=CubicSpline(s, joints, axis=0))
+
+    @property
+    def length(self) -> float:
+        """Arc length of the tool path (m)."""
+        return float(self.s[-1])
+
+
+@dataclass(frozen=True)
+class PathTiming:
+    """Ruckig 1-DOF profiles s(t), one per piece of a path, and their total duration (s)."""
+
+    profiles: tuple
+    duration: float
+
+
+def piece_limits(path: JointPath, s0: float, s1: float, limits: Limits, cap: float) -> tuple:
+    """Speed (m/s), acceleration and jerk along [s0, s1] keeping every joint within limits.
+
+    From the largest |q'|, |q''|, |q'''| over the piece (on a grid twice as dense as the
+    knots) and the PATH_SHARES of each limit; the speed is also at most cap (m/s, a Cartesian
+    limit such as the person's zone).
+    """
+    knots = int(np.searchsorted(path.s, s1) - np.searchsorted(path.s, s0))
+    grid = np.linspace(s0, s1, max(8, 2 * knots))
+    d1, d2, d3 = (np.abs(path.spline(grid, n)).max(axis=0) + 1e-12 for n in (1, 2, 3))
+    speed = min(
+        cap,
+        float(np.min(limits.velocity / d1)),
+        float(np.min(np.sqrt(PATH_SHARES['curvature'] * limits.acceleration / d2))),
+        float(np.min(np.cbrt(PATH_SHARES['jerk_third'] * limits.jerk / d3))),
+    )
+    acceleration = min(
+        float(np.min(PATH_SHARES['acceleration'] * limits.acceleration / d1)),
+        float(np.min(PATH_SHARES['jerk_mixed'] * limits.jerk / (3.0 * d2 * speed))),
+    )
+    jerk = float(np.min(PATH_SHARES['jerk_mixed'] * limits.jerk / d1))
+    return speed, acceleration, jerk
+
+
+def time_path(
+    path: JointPath,
+    pieces: list,
+    limits: Limits,
+    period: float,
+    start_speed: float = 0.0,
+    slow: float = 1.0,
+    end_speed: float = 0.0,
+) -> PathTiming:
+    """Time-optimal s(t) along a path from start_speed to end_speed (m/s), a profile per piece.
+
+    pieces: (end arc length, speed cap) in order, the last ending at the path's end. Each
+    piece runs within its piece_limits (times slow, slow squared and cubed), never backwards;
+    s'' is zero where pieces meet. At a boundary the speed is the smaller of the two pieces'
+    speeds, lowered so that each piece can reach the next boundary's speed (a forward and a
+    backward pass at the piece's acceleration over its length).
+    """
+    bounds = [0.0] + [float(end) for end, _ in pieces]
+    caps = [
+        piece_limits(path, a, b, limits, cap)
+        for a, b, (_, cap) in zip(bounds[:-1], bounds[1:], pieces)
+    ]
+    caps = [(v * slow, a * slow**2, j * slow**3) for v, a, j in caps]
+    if start_speed > caps[0][0] * (1 + 1e-9) or end_speed > caps[-1][0] * (1 + 1e-9):
+        raise TrajectoryError('a blend speed exceeds the speed limit of the path')
+    speeds = [start_speed] + [min(x[0], y[0]) for x, y in zip(caps[:-1], caps[1:])]
+    speeds.append(end_speed)
+    lengths = np.diff(bounds)
+    for i in range(1, len(speeds)):
+        reach = reachable_speed(speeds[i - 1], lengths[i - 1], *caps[i - 1][1:])
+        speeds[i] = min(speeds[i], reach)
+    for i in range(len(speeds) - 2, -1, -1):
+        speeds[i] = min(speeds[i], reachable_speed(speeds[i + 1], lengths[i], *caps[i][1:]))
+    if speeds[0] < start_speed * (1 - 1e-9) or speeds[-1] < end_speed * (1 - 1e-9):
+        raise TrajectoryError('the path is too short for its blend speeds')
+    for _ in range(BOUNDARY_RETRIES):
+        try:
+            profiles = [
+                _path_profile(bounds[i], bounds[i + 1], speeds[i], speeds[i + 1], cap, period)
+                for i, cap in enumerate(caps)
+            ]
+            break
+        except TrajectoryError:
+            # ruckig finds no profile with a whole number of periods: meet slower inside
+            speeds = [speeds[0]] + [0.7 * v for v in speeds[1:-1]] + [speeds[-1]]
+    else:
+        raise TrajectoryError('ruckig finds no profile along the path')
+    return PathTiming(tuple(profiles), float(sum(p.duration for p in profiles)))
+
+
+def _path_profile(
+    s0: float, s1: float, v0: float, v1: float, cap: tuple, period: float
+) -> ruckig.Trajectory:
+    """1-DOF ruckig profile of s from (s0, v0) to (s1, v1), never backwards, within cap."""
+    speed, acceleration, jerk = cap
+    parameters = ruckig.InputParameter(1)
+    parameters.current_position = [s0]
+    parameters.current_velocity = [min(v0, speed)]
+    parameters.target_position = [s1]
+    parameters.target_velocity = [min(v1, speed)]
+    parameters.max_velocity = [speed * (1.0 + 1e-6)]  # ruckig fails starting exactly at it
+    parameters.min_velocity = [0.0]
+    parameters.max_acceleration = [acceleration]
+    parameters.max_jerk = [jerk]
+    parameters.duration_discretization = ruckig.DurationDiscretization.Discrete
+    return _calculate(parameters, 1, period)
+
+
+def reachable_speed(speed: float, length: float, acceleration: float, jerk: float) -> float:
+    """Highest speed reachable from speed (or lowest, down to 0, mirrored) over length.
+
+    Speed changes by dv in the time T = dv/a + a/j (or 2 sqrt(dv/j) when the acceleration
+    limit is not reached) of a jerk-limited ramp, covering (v0 + v1)/2 T; solved by bisection,
+    then lowered by 2 % against ruckig's own round-off.
+    """
+
+    def distance(change: float) -> float:
+        if change >= acceleration**2 / jerk:
+            ramp = change / acceleration + acceleration / jerk
+        else:
+            ramp = 2.0 * math.sqrt(change / jerk)
+        return (2.0 * speed + change) / 2.0 * ramp
+
+    low, high = 0.0, 1.0
+    while distance(high) < length:
+        high *= 2.0
+    for _ in range(40):
+        middle = (low + high) / 2.0
+        low, high = (middle, high) if distance(middle) <= length else (low, middle)
+    return speed + 0.98 * low
+
+
+def sample_path(path: JointPath, timing: PathTiming, period: float) -> tuple:
+    """Arc lengths (n,) and joint positions, velocities, accelerations (n, 6) at t = period..end.
+
+    By the chain rule: q(s), q'(s) s', q''(s) s'^2 + q'(s) s''.
+    """
+    parts = [sample_segment(profile, period) for profile in timing.profiles]
+    s, speed, acceleration = (np.concatenate([p[k][:, 0] for p in parts]) for k in range(3))
+    if np.any(speed < -1e-9) or np.any(np.diff(s) < -1e-9):
+        raise TrajectoryError('a path profile moves backwards')
+    s = np.clip(s, 0.0, path.length)
+    s[-1] = path.length  # remove round-off at the rest point
+    d1, d2 = path.spline(s, 1), path.spline(s, 2)
+    return (
+        s,
+        path.spline(s),
+        d1 * speed[:, None],
+        d2 * speed[:, None] ** 2 + d1 * acceleration[:, None],
+    )
 
 
 def chain_goals(

@@ -20,6 +20,8 @@ from assembly_assist.planner.kinematics import IKSettings, pose
 
 #: Hardware maximum joint speeds of the Kinova Gen2 (36 deg/s joints 1-3, 48 deg/s joints 4-6).
 HARDWARE_MAX_VELOCITY = (0.628, 0.628, 0.628, 0.838, 0.838, 0.838)
+#: Joint limits of the fingers in kinova-ros (j2n6s300.xacro): 0 (open) to about 1.51 rad.
+FINGER_RANGE = (0.0, 1.51)
 DOF = 6
 
 
@@ -60,6 +62,23 @@ class Handover:
 
 
 @dataclass(frozen=True)
+class TrayMotion:
+    """How parts are put on the tray: carry waypoint and retreat offsets (m) from the release."""
+
+    approach: np.ndarray
+    retreat: np.ndarray
+
+
+@dataclass(frozen=True)
+class Gripper:
+    """Finger angles (rad) open and closed, and the time (s) to close (and to open)."""
+
+    open: float
+    closed: float
+    closing_time: float
+
+
+@dataclass(frozen=True)
 class Obstacle:
     """An axis-aligned box (table, storage rack, tray, person): centre and size (m)."""
 
@@ -73,13 +92,15 @@ class Safety:
     """Limits near the person (radius m, speed m/s), tilt of the carried part (rad), obstacles.
 
     The person's zone is a ball of ``person_radius`` around the handover and every tray slot;
-    ``clearance`` (m) is kept between the arm, or the carried part, and every obstacle.
+    ``clearance`` (m) is kept between the arm, or the carried part, and every obstacle;
+    ``via_raise`` (m) raises the carry when a check refuses a fetch, for one more try.
     """
 
     person_radius: float
     person_max_speed: float
     max_tilt: float
     clearance: float
+    via_raise: float
     obstacles: tuple
 
 
@@ -93,12 +114,13 @@ class Workcell:
     acceleration: np.ndarray
     jerk: np.ndarray
     sample_period: float
-    grasp_dwell: float
+    gripper: Gripper
     ik: IKSettings
     ik_restarts: int
     random_seed: int
     handover: Handover
     tray: tuple  # Slot per place of the staging tray, where predicted parts are put down
+    tray_motion: TrayMotion
     safety: Safety
     default_task: str
     tasks: dict
@@ -123,7 +145,7 @@ def _parse(path: Path, data) -> Workcell:
             'home',
             'limits',
             'sample_period',
-            'grasp_dwell',
+            'gripper',
             'ik',
             'handover',
             'tray',
@@ -157,7 +179,14 @@ def _parse(path: Path, data) -> Workcell:
     if not tasks:
         raise WorkcellError('tasks is empty')
     parsed_tasks = {str(name): _task(parts, f'tasks.{name}') for name, parts in tasks.items()}
-    tray = _tray(top['tray'])
+    tray, tray_motion = _tray(top['tray'])
+    gripper = _gripper(top['gripper'])
+    handover = _handover(top['handover'])
+    if handover.dwell < gripper.closing_time:
+        raise WorkcellError(
+            f'handover.dwell ({handover.dwell} s) is shorter than gripper.closing_time '
+            f'({gripper.closing_time} s): the fingers must open before the arm leaves'
+        )
     _unique_slot_names(parsed_tasks, tray)
     default_task = str(top['default_task'])
     if default_task not in parsed_tasks:
@@ -171,7 +200,7 @@ def _parse(path: Path, data) -> Workcell:
         acceleration=_vector(limits['acceleration'], 'limits.acceleration', DOF, positive=True),
         jerk=_vector(limits['jerk'], 'limits.jerk', DOF, positive=True),
         sample_period=_number(top['sample_period'], 'sample_period', positive=True),
-        grasp_dwell=_number(top['grasp_dwell'], 'grasp_dwell', minimum=0.0),
+        gripper=gripper,
         ik=IKSettings(
             position_tolerance=_number(
                 ik['position_tolerance'], 'ik.position_tolerance', positive=True
@@ -186,8 +215,9 @@ def _parse(path: Path, data) -> Workcell:
         ),
         ik_restarts=_integer(ik['restarts'], 'ik.restarts', minimum=0),
         random_seed=_integer(ik['random_seed'], 'ik.random_seed', minimum=0),
-        handover=_handover(top['handover']),
+        handover=handover,
         tray=tray,
+        tray_motion=tray_motion,
         safety=_safety(top['safety']),
         default_task=default_task,
         tasks=parsed_tasks,
@@ -204,25 +234,49 @@ def _handover(data) -> Handover:
             _vector(entry['position'], 'handover.position', 3),
             np.radians(_vector(entry['rpy_deg'], 'handover.rpy_deg', 3)),
         ),
-        approach=_vector(entry['approach'], 'handover.approach', 3),
-        retreat=_vector(entry['retreat'], 'handover.retreat', 3),
+        approach=_nonzero(_vector(entry['approach'], 'handover.approach', 3), 'handover.approach'),
+        retreat=_nonzero(_vector(entry['retreat'], 'handover.retreat', 3), 'handover.retreat'),
         dwell=_number(entry['dwell'], 'handover.dwell', minimum=0.0),
     )
 
 
 def _tray(data) -> tuple:
-    """Slots of the staging tray from its YAML mapping."""
-    entry = _mapping(data, 'tray', required=('slots',))
+    """Slots of the staging tray and how parts are put there, from its YAML mapping."""
+    entry = _mapping(data, 'tray', required=('slots', 'approach', 'retreat'))
     slots = entry['slots']
     if not isinstance(slots, list) or not slots:
         raise WorkcellError('tray.slots must be a non-empty list')
-    return tuple(_slot(slot, f'tray.slots[{i}]') for i, slot in enumerate(slots))
+    motion = TrayMotion(
+        approach=_nonzero(_vector(entry['approach'], 'tray.approach', 3), 'tray.approach'),
+        retreat=_nonzero(_vector(entry['retreat'], 'tray.retreat', 3), 'tray.retreat'),
+    )
+    return tuple(_slot(slot, f'tray.slots[{i}]') for i, slot in enumerate(slots)), motion
+
+
+def _gripper(data) -> Gripper:
+    """Finger angles and closing time from the gripper's YAML mapping."""
+    entry = _mapping(data, 'gripper', required=('open', 'closed', 'closing_time'))
+    angles = {}
+    for key in ('open', 'closed'):
+        angles[key] = _number(entry[key], f'gripper.{key}')
+        if not FINGER_RANGE[0] <= angles[key] <= FINGER_RANGE[1]:
+            raise WorkcellError(
+                f'gripper.{key} must lie within the finger joint range '
+                f'{FINGER_RANGE[0]}..{FINGER_RANGE[1]} rad, got {angles[key]}'
+            )
+    return Gripper(
+        open=angles['open'],
+        closed=angles['closed'],
+        closing_time=_number(entry['closing_time'], 'gripper.closing_time', positive=True),
+    )
 
 
 def _safety(data) -> Safety:
     """Safety model from its YAML mapping."""
     entry = _mapping(
-        data, 'safety', required=('person_zone', 'max_tilt_deg', 'clearance', 'obstacles')
+        data,
+        'safety',
+        required=('person_zone', 'max_tilt_deg', 'clearance', 'via_raise', 'obstacles'),
     )
     zone = _mapping(entry['person_zone'], 'safety.person_zone', required=('radius', 'max_speed'))
     obstacles = entry['obstacles']
@@ -234,13 +288,12 @@ def _safety(data) -> Safety:
         raise WorkcellError('safety.obstacles: two obstacles share a name')
     return Safety(
         person_radius=_number(zone['radius'], 'safety.person_zone.radius', minimum=0.0),
-        person_max_speed=_number(
-            zone['max_speed'], 'safety.person_zone.max_speed', positive=True
-        ),
+        person_max_speed=_number(zone['max_speed'], 'safety.person_zone.max_speed', positive=True),
         max_tilt=math.radians(
             _number(entry['max_tilt_deg'], 'safety.max_tilt_deg', positive=True)
         ),
         clearance=_number(entry['clearance'], 'safety.clearance', minimum=0.0),
+        via_raise=_number(entry['via_raise'], 'safety.via_raise', positive=True),
         obstacles=parsed,
     )
 
@@ -351,6 +404,13 @@ def _integer(value, where: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
         raise WorkcellError(f'{where} must be an integer of at least {minimum}, got {value!r}')
     return value
+
+
+def _nonzero(vector: np.ndarray, where: str) -> np.ndarray:
+    """Vector, unless it is zero (an offset that must give a direction)."""
+    if not np.linalg.norm(vector) > 0.0:
+        raise WorkcellError(f'{where} must not be zero')
+    return vector
 
 
 def _vector(value, where: str, size: int, positive: bool = False) -> np.ndarray:

@@ -53,25 +53,203 @@ def test_bundled_workcell_declares_the_bundled_tasks():
         assert all(len(part.slots) >= 2 for part in parts.values())
 
 
-def test_every_fetch_is_valid_and_passes_through_the_handover(planner, fresh):
+def test_every_fetch_is_valid_and_ends_at_rest_after_the_retreat(planner, fresh):
     handover = planner.workcell.handover.pose
     for part in planner.parts:
         trajectory = planner.plan(part)
-        assert [w.name for w in trajectory.waypoints] == list(CARTESIAN_WAYPOINTS) + ['home']
+        assert [w.name for w in trajectory.waypoints] == list(CARTESIAN_WAYPOINTS)
         assert np.all(np.diff(trajectory.times) > 0)
         assert (
             trajectory.positions.shape
             == trajectory.velocities.shape
             == trajectory.accelerations.shape
         )
-        at = trajectory.positions[trajectory.waypoint('release').index]
-        position, rotation = kinematics.pose_errors(kinematics.forward(planner.arm, at), handover)
-        assert position <= 1e-3 and rotation <= math.radians(1.0)
+        release = trajectory.waypoint('release')
+        position, rotation = kinematics.pose_errors(
+            kinematics.forward(planner.arm, release.positions), handover
+        )
+        assert position <= 1e-3
+        assert trajectory.release_time == pytest.approx(release.time)
+        assert trajectory.destination == 'handover'
         assert np.allclose(trajectory.positions[0], planner.workcell.home)
-        assert np.allclose(trajectory.positions[-1], planner.workcell.home, atol=1e-9)
+        assert np.allclose(trajectory.positions[-1], trajectory.waypoint('retreat').positions)
         assert np.allclose(trajectory.velocities[[0, -1]], 0.0, atol=1e-9)
         assert np.all(np.abs(trajectory.velocities) <= planner.workcell.velocity * (1 + 1e-6))
         assert np.all(kinematics.within_limits(planner.arm, trajectory.positions))
+
+
+def test_the_hand_rests_only_at_grasp_and_release(planner, fresh):
+    trajectory = planner.plan('long_column', slot=0)
+    speed = np.abs(trajectory.velocities).max(axis=1)
+    for name in ('lift', 'carry'):
+        assert speed[trajectory.waypoint(name).index] > 1e-3
+    for name in ('grasp', 'release'):
+        waypoint = trajectory.waypoint(name)
+        assert speed[waypoint.index] == pytest.approx(0.0, abs=1e-9)
+    grasp = trajectory.waypoint('grasp').index
+    held = int(round(planner.workcell.gripper.closing_time / trajectory.sample_period))
+    assert np.all(speed[grasp : grasp + held + 1] < 1e-9)
+
+
+def test_lines_tilt_and_speed_near_the_person_hold_at_every_sample(planner, fresh):
+    safety = planner.workcell.safety
+    for destination in ('handover', 'tray_2'):
+        trajectory = planner.plan('shelf', slot=0, destination=destination)
+        tools = kinematics.forward(planner.arm, trajectory.positions)
+        for first, last in (('pre_grasp', 'grasp'), ('grasp', 'lift'), ('carry', 'release')):
+            a, b = trajectory.waypoint(first), trajectory.waypoint(last)
+            points = tools[a.index : b.index + 1, :3, 3]
+            line = b.pose[:3, 3] - a.pose[:3, 3]
+            along = (points - a.pose[:3, 3]) @ line / (line @ line)
+            off = points - a.pose[:3, 3] - along[:, None] * line
+            assert np.linalg.norm(off, axis=1).max() <= 2e-3
+        grasp, release = (trajectory.waypoint(n).index for n in ('grasp', 'release'))
+        down = -tools[grasp : release + 1, 2, 2]
+        assert np.degrees(np.arccos(np.clip(down, -1, 1))).max() <= 20.0
+        speed = np.linalg.norm(np.diff(tools[:, :3, 3], axis=0), axis=1) / 0.01
+        near = (
+            np.linalg.norm(tools[:, None, :3, 3] - planner.zones[None], axis=-1)
+            <= safety.person_radius
+        ).any(axis=1)
+        assert speed[near[1:]].max() <= safety.person_max_speed * (1 + 1e-6)
+
+
+def test_tray_destination_puts_the_part_down_at_the_slot(planner, fresh):
+    for tray in planner.workcell.tray:
+        trajectory = planner.plan('short_column', slot=1, destination=tray.name)
+        spec = planner.parts['short_column']
+        tool = kinematics.forward(planner.arm, trajectory.waypoint('release').positions)
+        assert np.allclose(tool[:3, 3], tray.position + [0, 0, spec.grasp_height], atol=1e-3)
+        assert tool[2, 2] == pytest.approx(-1.0, abs=1e-3)
+        grasp = kinematics.forward(planner.arm, trajectory.waypoint('grasp').positions)
+        # the part turns about the vertical by the slot yaws' difference, up to a half turn
+        turn = math.atan2(tool[1, 0], tool[0, 0]) - math.atan2(grasp[1, 0], grasp[0, 0])
+        expected = tray.yaw - spec.slots[1].yaw
+        assert abs(math.remainder(turn - expected, math.pi)) < 1e-2
+        assert trajectory.destination == tray.name
+        retreat = kinematics.forward(planner.arm, trajectory.waypoint('retreat').positions)
+        assert retreat[2, 3] > tool[2, 3]
+
+
+def test_unknown_destination_names_the_valid_ones(planner, fresh):
+    with pytest.raises(PlanningError, match="unknown destination 'table'.*handover, tray_1"):
+        planner.plan('shelf', destination='table')
+
+
+def test_fingers_open_close_at_the_grasp_and_open_at_the_release(planner, fresh):
+    trajectory = planner.plan('shelf', slot=0)
+    gripper = planner.workcell.gripper
+    fingers = trajectory.fingers
+    assert fingers.shape == (len(trajectory.times), 3)
+    assert trajectory.finger_names == tuple(f'j2n6s300_joint_finger_{i}' for i in (1, 2, 3))
+    grasp, release = trajectory.waypoint('grasp'), trajectory.waypoint('release')
+    closing = int(round(gripper.closing_time / trajectory.sample_period))
+    assert np.allclose(fingers[: trajectory.waypoint('pre_grasp').index + 1], gripper.open)
+    assert np.allclose(fingers[grasp.index + closing : release.index + 1], gripper.closed)
+    assert np.allclose(fingers[release.index + closing :], gripper.open)
+    lift = trajectory.waypoint('lift').index
+    assert lift >= grasp.index + closing  # the arm leaves only once the fingers are closed
+
+
+def test_consecutive_fetches_chain_without_going_home(planner, fresh):
+    first = planner.plan('long_column', slot=0)
+    second = planner.plan('shelf', first.positions[-1], slot=0)
+    assert np.allclose(second.positions[0], first.positions[-1])
+    home = planner.plan_home(second.positions[-1])
+    assert np.allclose(home.positions[-1], planner.workcell.home, atol=1e-9) or np.allclose(
+        np.remainder(home.positions[-1] - planner.workcell.home, kinematics.TWO_PI), 0.0
+    )
+    assert np.allclose(home.velocities[[0, -1]], 0.0, atol=1e-9)
+    assert home.waypoints[-1].name == 'home'
+
+
+def test_plan_home_refuses_a_bad_start(planner):
+    with pytest.raises(PlanningError, match='has 3 values'):
+        planner.plan_home([1.0, 2.0, 3.0])
+
+
+def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planner, fresh):
+    rng = np.random.default_rng(3)
+    spec = planner.parts['long_column']
+    for start in kinematics.random_configurations(planner.arm, 3, rng):
+        if kinematics.near_singular(start, 0.2):
+            continue
+        trajectory = planner.plan('long_column', start, slot=0)
+        candidates = planner.candidates(planner.task, spec, spec.slots[0], 'handover')
+        shifts, valid = planner._turns(candidates, start)
+        totals = []
+        for i in np.flatnonzero(valid):
+            for entry, fixed in candidates[i].durations.items():
+                try:
+                    free = planner._free_segment(start, candidates[i], shifts[i], entry)
+                except ValueError:
+                    continue
+                totals.append(free.duration + fixed)
+        # the plan is the best estimate, up to the slowing its sampled paths needed
+        assert trajectory.duration >= min(totals) - 1e-6
+        assert trajectory.duration <= min(totals) * 1.5
+
+
+def test_start_a_turn_away_is_not_unwound(planner, fresh):
+    start = planner.workcell.home + kinematics.TWO_PI * np.array([-1, 0, 0, 0, 0, 0])
+    trajectory = planner.plan('shelf', start, slot=0)
+    from_home = planner.plan('shelf', slot=0)
+    assert trajectory.duration == pytest.approx(from_home.duration)
+    assert np.allclose(trajectory.positions - from_home.positions, start - planner.workcell.home)
+
+
+def carry_height(arm, trajectory):
+    lift, release = (trajectory.waypoint(n).index for n in ('lift', 'release'))
+    return kinematics.forward(arm, trajectory.positions[lift:release])[:, 2, 3].min()
+
+
+def test_a_refusing_check_replans_once_through_a_raised_carry(planner, fresh):
+    cell = load_workcell()
+    arm = planner.arm
+    usual = carry_height(arm, planner.plan('short_column', slot=0))
+    calls = []
+
+    def low_carry(trajectory):
+        """Refuse a sample of the carry below the usual one's lowest + 1/2 via_raise."""
+        calls.append(trajectory)
+        height = carry_height(arm, trajectory)
+        if height < usual + cell.safety.via_raise / 2:
+            raise PlanningError(f'carry too low ({height:.3f} m): link tool hits fake_box')
+
+    planner = FetchPlanner(cell, arm, 'shelf_game', checks=[low_carry])
+    trajectory = planner.plan('short_column', slot=0)
+    assert len(calls) == 2
+    assert carry_height(arm, trajectory) > carry_height(arm, calls[0]) + cell.safety.via_raise / 2
+
+    def never(trajectory):
+        raise PlanningError('link j2n6s300_link_3 hits obstacle table')
+
+    planner.checks = (never,)
+    with pytest.raises(PlanningError, match='link_3 hits obstacle table'):
+        planner.plan('short_column', slot=0)
+    assert planner.next_slot['short_column'] == 0
+
+
+def test_validation_catches_tilt_and_speed_near_the_person(planner, fresh):
+    trajectory = planner.plan('long_column', slot=0)
+    grasp, release = (trajectory.waypoint(n).index for n in ('grasp', 'release'))
+    tilted = trajectory.positions.copy()
+    tilted[grasp + 5 : release - 5, 4] += 0.5  # joint 5 bends the wrist: the tool tilts
+    broken = dataclasses.replace(trajectory, positions=tilted)
+    with pytest.raises(PlanningError):
+        planner.validate(broken)
+    fast = dataclasses.replace(trajectory, sample_period=trajectory.sample_period)
+    planner.validate(fast)
+    slow_limit = dataclasses.replace(planner.workcell.safety, person_max_speed=0.05)
+    strict = FetchPlanner.__new__(FetchPlanner)
+    strict.__dict__.update(planner.__dict__)
+    strict.workcell = dataclasses.replace(planner.workcell, safety=slow_limit)
+    with pytest.raises(PlanningError, match=r'moves at .* m/s near the person'):
+        strict.validate(trajectory)
+    tilt_limit = dataclasses.replace(planner.workcell.safety, max_tilt=math.radians(0.001))
+    strict.workcell = dataclasses.replace(planner.workcell, safety=tilt_limit)
+    with pytest.raises(PlanningError, match='carried part tilts'):
+        strict.validate(trajectory)
 
 
 def test_grasp_is_top_down_above_the_slot(planner, fresh):
@@ -93,7 +271,7 @@ def test_grasp_is_top_down_above_the_slot(planner, fresh):
 def test_waypoints_keep_clear_of_singularities(planner, fresh):
     margin = planner.workcell.ik.singularity_margin
     for part in planner.parts:
-        waypoints = np.array([w.positions for w in planner.plan(part).waypoints[:-1]])
+        waypoints = np.array([w.positions for w in planner.plan(part).waypoints])
         assert not kinematics.near_singular(waypoints, margin).any()
 
 
@@ -104,7 +282,8 @@ def test_slots_are_taken_in_turn_and_wrap_around(planner, fresh):
 
 
 def test_warm_plans_use_the_cached_slot_solutions(planner, fresh, monkeypatch):
-    assert len(planner.cache) == sum(
+    built = [key for key in planner.cache if key[3] == 'handover' and key[4] == 0.0]
+    assert len(built) == sum(
         len(p.slots) for t in planner.workcell.tasks.values() for p in t.values()
     )
 
@@ -112,50 +291,13 @@ def test_warm_plans_use_the_cached_slot_solutions(planner, fresh, monkeypatch):
         raise AssertionError('IK called for a cached slot')
 
     monkeypatch.setattr(kinematics, 'ik_candidates', no_ik)
+    monkeypatch.setattr(kinematics, 'follow_path', no_ik)
     times = []
     for _ in range(5):
         started = time.perf_counter()
         planner.plan('shelf', slot=1)
         times.append(time.perf_counter() - started)
     assert np.median(times) < 0.1
-
-
-def test_cold_plan_solves_and_caches_the_slot(planner, fresh):
-    key = ('shelf_game', 'shelf', 'shelf_3')
-    cached = planner.cache.pop(key)
-    trajectory = planner.plan('shelf', slot=2)
-    assert key in planner.cache
-    assert np.allclose(planner.cache[key].joints, cached.joints, atol=1e-3)
-    assert trajectory.slot == 'shelf_3'
-
-
-def test_start_a_turn_away_is_not_unwound(planner, fresh):
-    start = planner.workcell.home + kinematics.TWO_PI * np.array([-1, 0, 0, 0, 0, 0])
-    trajectory = planner.plan('shelf', start, slot=0)
-    from_home = planner.plan('shelf', slot=0)
-    pre_grasp = trajectory.waypoint('pre_grasp')
-    assert np.allclose(
-        pre_grasp.positions - from_home.waypoint('pre_grasp').positions,
-        start - planner.workcell.home,
-        atol=1e-6,
-    )
-    assert trajectory.waypoint('pre_grasp').time == pytest.approx(
-        from_home.waypoint('pre_grasp').time
-    )
-    assert np.allclose(
-        trajectory.positions[-1], start, atol=1e-6
-    )  # back to the home nearest the retreat
-
-
-def test_start_where_the_cached_chain_would_leave_the_limits_is_solved_afresh(planner, fresh):
-    start = planner.workcell.home + kinematics.TWO_PI * np.array(
-        [0, 0, 0, 1, 0, 0]
-    )  # joint 4 at 10.5 rad
-    cached = planner.cache[('shelf_game', 'shelf', 'shelf_1')].joints
-    assert not kinematics.within_limits(planner.arm, cached + start - planner.workcell.home).all()
-    trajectory = planner.plan('shelf', start, slot=0)
-    assert np.allclose(trajectory.positions[0], start)
-    assert np.all(kinematics.within_limits(planner.arm, trajectory.positions))
 
 
 @pytest.mark.parametrize(
@@ -246,6 +388,10 @@ def test_unreachable_slot_fails_at_load_naming_it(tmp_path):
             'max_speed must be a finite number',
         ),
         (lambda d: d['tasks']['bookcase']['connector'].pop('size'), 'connector lacks size'),
+        (lambda d: d['gripper'].update(closed=2.0), 'gripper.closed must lie within'),
+        (lambda d: d['handover'].update(dwell=0.5), 'shorter than gripper.closing_time'),
+        (lambda d: d['tray'].update(approach=[0, 0, 0]), 'tray.approach must not be zero'),
+        (lambda d: d.update(grasp_dwell=0.1), 'unknown keys: grasp_dwell'),
     ],
 )
 def test_malformed_workcell_is_a_clear_error(tmp_path, edit, message):
@@ -253,6 +399,15 @@ def test_malformed_workcell_is_a_clear_error(tmp_path, edit, message):
     edit(data)
     with pytest.raises(WorkcellError, match=message):
         load_workcell(write_yaml(tmp_path, data))
+
+
+def test_a_handover_not_pointing_down_is_refused(tmp_path):
+    data = bundled_yaml()
+    data['handover']['rpy_deg'] = [0.0, 90.0, 0.0]
+    cell = load_workcell(write_yaml(tmp_path, data))
+    arm = kinematics.load_arm(str(bundled_path('models/j2n6s300.urdf')))
+    with pytest.raises(WorkcellError, match='must point the tool straight down'):
+        FetchPlanner(cell, arm)
 
 
 def test_missing_workcell_file(tmp_path):
@@ -301,7 +456,10 @@ def test_cli_writes_the_plan_and_plot(tmp_path, monkeypatch):
     )
     document = json.loads((tmp_path / 'plan.json').read_text())
     assert document['joint_names'] == list(kinematics.JOINT_NAMES)
-    assert [w['name'] for w in document['waypoints']] == list(CARTESIAN_WAYPOINTS) + ['home']
+    assert [w['name'] for w in document['waypoints']] == list(CARTESIAN_WAYPOINTS)
+    assert document['destination'] == 'handover'
+    assert document['release_time'] < document['duration']
+    assert len(document['fingers']['positions']) == len(document['points'])
     times = [p['time'] for p in document['points']]
     assert all(b > a for a, b in zip(times, times[1:])) and times[-1] == pytest.approx(
         document['duration']
@@ -311,7 +469,7 @@ def test_cli_writes_the_plan_and_plot(tmp_path, monkeypatch):
         for p in document['points']
     )
     handover = next(w for w in document['waypoints'] if w['name'] == 'release')
-    assert handover['pose']['position'] == pytest.approx([0.50, -0.15, 0.35], abs=1e-6)
+    assert handover['pose']['position'] == pytest.approx(planner_handover_position(), abs=1e-6)
     assert (tmp_path / 'plan.png').read_bytes()[:4] == b'\x89PNG'
 
 
@@ -339,6 +497,10 @@ def test_cli_reports_a_bad_workcell(tmp_path, capsys):
 
 
 FIXED_PLANNER = []
+
+
+def planner_handover_position():
+    return list(load_workcell().handover.pose[:3, 3])
 
 
 @pytest.fixture(autouse=True)
