@@ -72,9 +72,10 @@ safety:
   max_tilt_deg: 20            # the carried part stays within this of upright
   clearance: 0.01             # m kept between the arm (or the carried part) and every obstacle
   via_raise: 0.05             # m: a fetch a check refuses is tried once more, lifted this higher
-  obstacles:                  # boxes: centre and size (m), axis-aligned in the base frame
+  obstacles:                  # boxes: centre and size (m), axis-aligned in the base frame; tasks:
+                              # only in the cell of these tasks (the column rack of the shelf game)
     - {name: table, centre: [0.30, -0.10, -0.02], size: [1.10, 1.30, 0.04]}
-    - {name: storage_rack, centre: [0.10, -0.50, 0.03], size: [0.40, 0.10, 0.06]}
+    - {name: storage_rack, centre: [0.10, -0.50, 0.03], size: [0.40, 0.10, 0.06], tasks: [shelf_game]}
     - {name: tray, centre: [0.50, 0.18, 0.01], size: [0.30, 0.50, 0.02]}
     - {name: person, centre: [1.05, 0.00, 0.30], size: [0.40, 1.00, 1.60]}
 
@@ -101,7 +102,7 @@ tasks:
         - {name: short_column_1, position: [0.15, -0.50, 0.0], yaw_deg: 0}
         - {name: short_column_2, position: [0.25, -0.50, 0.0], yaw_deg: 0}
     shelf:                    # a stack of five 18 mm boards, taken from the top
-      grasp_height: 0.009
+      grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.30, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
@@ -115,7 +116,7 @@ tasks:
 
   bookcase:
     long_board:               # a stack of two side boards
-      grasp_height: 0.009
+      grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.60, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
@@ -124,7 +125,7 @@ tasks:
         - {name: long_board_1, position: [0.10, -0.45, 0.018], yaw_deg: 90}
         - {name: long_board_2, position: [0.10, -0.45, 0.0], yaw_deg: 90}
     short_board:              # a stack of two top/bottom boards
-      grasp_height: 0.009
+      grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.40, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
@@ -144,7 +145,7 @@ tasks:
         - {name: connector_3, position: [0.03, -0.46, 0.0], yaw_deg: 0}
         - {name: connector_4, position: [0.03, -0.54, 0.0], yaw_deg: 0}
     shelf:                    # a stack of three shelves
-      grasp_height: 0.009
+      grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.38, 0.018]
       approach_distance: 0.10
       lift_height: 0.08

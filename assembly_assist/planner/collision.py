@@ -46,8 +46,9 @@ import numpy as np
 
 from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import kinematics
-from assembly_assist.planner.fetch_planner import FetchTrajectory, PlanningError
+from assembly_assist.planner.errors import PlanningError
 from assembly_assist.planner.kinematics import JOINT_NAMES, TOOL_LINK, Arm
+from assembly_assist.planner.trajectory import Trajectory  # a FetchTrajectory (its part, task)
 from assembly_assist.planner.workcell import PartType, Workcell, WorkcellError
 
 #: Finger joint angle of the collision model (rad): 0 is open in kinova-ros.
@@ -314,7 +315,7 @@ class CollisionChecker:
                 None,
                 np.zeros(len(JOINT_NAMES)),
             )
-            for o in workcell.safety.obstacles
+            for o in workcell.safety.obstacles_of(self.task)
         ]
         self.objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.bodies]
         self.obstacle_objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.obstacles]
@@ -331,11 +332,11 @@ class CollisionChecker:
         extent = float(np.linalg.norm(shape.origin[:3, 3])) + shape.bounding_radius
         return _Body(label, shape, link, self.model.reach(link, extent))
 
-    def __call__(self, trajectory: FetchTrajectory) -> None:
+    def __call__(self, trajectory: Trajectory) -> None:
         """Raise CollisionError if the fetch comes within the clearance of anything."""
         self.check(trajectory)
 
-    def scene(self, trajectory: FetchTrajectory) -> tuple:
+    def scene(self, trajectory: Trajectory) -> tuple:
         """Bodies, their FCL objects, and the checked pairs of a fetch.
 
         A pair is (body, other body, other is an obstacle, segments), each segment an inclusive
@@ -386,7 +387,7 @@ class CollisionChecker:
         ]
         return bodies, objects, pairs
 
-    def check(self, trajectory: FetchTrajectory) -> CheckStats:
+    def check(self, trajectory: Trajectory) -> CheckStats:
         """Check a fetch; raise CollisionError, or return what the check did."""
         bodies, objects, pairs = self.scene(trajectory)
         q = np.asarray(trajectory.positions, dtype=np.float64)
@@ -394,7 +395,7 @@ class CollisionChecker:
         grid = np.array(sorted(set(range(0, len(q), STEP)) | marks | {len(q) - 1}))
         return self._search(bodies, objects, pairs, q, grid, trajectory.times)
 
-    def _part_body(self, trajectory: FetchTrajectory, at_grasp: np.ndarray) -> _Body:
+    def _part_body(self, trajectory: Trajectory, at_grasp: np.ndarray) -> _Body:
         """The carried part's box in the tool frame, as it stood in its slot at the grasp."""
         spec: PartType = self.parts.get(trajectory.part)
         if spec is None:

@@ -49,7 +49,9 @@ import numpy as np
 
 from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import kinematics
-from assembly_assist.planner.kinematics import JOINT_NAMES, Arm
+from assembly_assist.planner.collision import CollisionChecker
+from assembly_assist.planner.errors import PlanningError
+from assembly_assist.planner.kinematics import FINGER_NAMES, JOINT_NAMES, Arm
 from assembly_assist.planner.trajectory import (
     JointPath,
     Limits,
@@ -68,7 +70,6 @@ from assembly_assist.planner.workcell import PartType, Slot, Workcell, WorkcellE
 
 CARTESIAN_WAYPOINTS = ('pre_grasp', 'grasp', 'lift', 'carry', 'release', 'retreat')
 HANDOVER = 'handover'
-FINGER_NAMES = tuple(f'j2n6s300_joint_finger_{i}' for i in range(1, 4))
 #: A validated trajectory puts the tool within these of every Cartesian waypoint (m, rad).
 POSITION_TOLERANCE = 1e-3
 ROTATION_TOLERANCE = math.radians(1.0)
@@ -99,10 +100,6 @@ SPEED_MARGIN = 0.95
 #: Times a free segment is slowed down (by trajectory.SLOWER each) to keep the person's speed.
 SLOWDOWNS = 12
 SLOWER = 0.8
-
-
-class PlanningError(ValueError):
-    """A fetch cannot be planned: unknown part, bad start state, unreachable pose, broken limit."""
 
 
 Check = Callable[['FetchTrajectory'], None]
@@ -237,10 +234,15 @@ class FetchPlanner:
         task: str | None = None,
         checks: Sequence[Check] = (),
     ) -> FetchPlanner:
-        """Planner from a workcell YAML and a URDF (None: the bundled files)."""
+        """Planner from a workcell YAML and a URDF (None: the bundled files).
+
+        Its checks are the FCL collision check of the arm, the carried part and the workcell's
+        obstacles (``collision.CollisionChecker``), then ``checks``.
+        """
         cell = load_workcell(workcell)
         arm = kinematics.load_arm(str(urdf or bundled_path(ARM_URDF)))
-        return cls(cell, arm, task, checks)
+        collisions = CollisionChecker(arm, cell, task, urdf)
+        return cls(cell, arm, task, (collisions, *checks))
 
     # -- candidates (cached per slot and destination) -------------------------------------
 

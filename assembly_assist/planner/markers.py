@@ -59,9 +59,10 @@ def workcell_markers(workcell: Workcell, task: str | None = None) -> list:
     it stands there; the person's zone is a translucent ball of the zone radius around the
     handover and around every tray slot. task: None for the workcell's default task.
     """
-    parts = workcell.tasks[task or workcell.default_task]
+    task = task or workcell.default_task
+    parts = workcell.tasks[task]
     markers = []
-    for obstacle in workcell.safety.obstacles:
+    for obstacle in workcell.safety.obstacles_of(task):
         colour = COLOURS.get(obstacle.name, COLOURS['obstacle'])
         markers.append(
             Marker(

@@ -80,11 +80,15 @@ class Gripper:
 
 @dataclass(frozen=True)
 class Obstacle:
-    """An axis-aligned box (table, storage rack, tray, person): centre and size (m)."""
+    """An axis-aligned box (table, storage rack, tray, person): centre and size (m).
+
+    ``tasks`` names the tasks whose cell has it (a task's own storage rack); empty: every task.
+    """
 
     name: str
     centre: np.ndarray
     size: np.ndarray
+    tasks: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,10 @@ class Safety:
     clearance: float
     via_raise: float
     obstacles: tuple
+
+    def obstacles_of(self, task: str) -> tuple:
+        """The obstacles in the cell when it serves ``task``."""
+        return tuple(o for o in self.obstacles if not o.tasks or task in o.tasks)
 
 
 @dataclass(frozen=True)
@@ -189,6 +197,13 @@ def _parse(path: Path, data) -> Workcell:
         )
     _unique_slot_names(parsed_tasks, tray)
     default_task = str(top['default_task'])
+    safety = _safety(top['safety'])
+    for obstacle in safety.obstacles:
+        unknown = sorted(set(obstacle.tasks) - set(parsed_tasks))
+        if unknown:
+            raise WorkcellError(
+                f"safety.obstacles: '{obstacle.name}' names unknown tasks {', '.join(unknown)}"
+            )
     if default_task not in parsed_tasks:
         raise WorkcellError(
             f"default_task '{default_task}' is not among tasks {sorted(parsed_tasks)}"
@@ -218,7 +233,7 @@ def _parse(path: Path, data) -> Workcell:
         handover=handover,
         tray=tray,
         tray_motion=tray_motion,
-        safety=_safety(top['safety']),
+        safety=safety,
         default_task=default_task,
         tasks=parsed_tasks,
     )
@@ -300,11 +315,15 @@ def _safety(data) -> Safety:
 
 def _obstacle(data, where: str) -> Obstacle:
     """One box obstacle from its YAML mapping."""
-    entry = _mapping(data, where, required=('name', 'centre', 'size'))
+    entry = _mapping(data, where, required=('name', 'centre', 'size'), optional=('tasks',))
+    tasks = entry.get('tasks', [])
+    if not isinstance(tasks, list) or not all(isinstance(t, str) for t in tasks):
+        raise WorkcellError(f'{where}.tasks must be a list of task names')
     return Obstacle(
         name=str(entry['name']),
         centre=_vector(entry['centre'], f'{where}.centre', 3),
         size=_vector(entry['size'], f'{where}.size', 3, positive=True),
+        tasks=tuple(tasks),
     )
 
 

@@ -13,6 +13,7 @@ import yaml
 from assembly_assist.cli import plan as plan_cli
 from assembly_assist.io.resources import bundled_path
 from assembly_assist.planner import kinematics
+from assembly_assist.planner.collision import CollisionError
 from assembly_assist.planner.fetch_planner import CARTESIAN_WAYPOINTS, FetchPlanner, PlanningError
 from assembly_assist.planner.workcell import WorkcellError, load_workcell
 
@@ -171,10 +172,16 @@ def test_plan_home_refuses_a_bad_start(planner):
 def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planner, fresh):
     rng = np.random.default_rng(3)
     spec = planner.parts['long_column']
-    for start in kinematics.random_configurations(planner.arm, 3, rng):
+    checked = 0
+    for start in kinematics.random_configurations(planner.arm, 8, rng):
         if kinematics.near_singular(start, 0.2):
             continue
-        trajectory = planner.plan('long_column', start, slot=0)
+        try:
+            trajectory = planner.plan('long_column', start, slot=0)
+        except CollisionError as error:  # a random start inside the table or the rack
+            assert error.time == 0.0
+            continue
+        checked += 1
         candidates = planner.candidates(planner.task, spec, spec.slots[0], 'handover')
         shifts, valid = planner._turns(candidates, start)
         totals = []
@@ -188,6 +195,7 @@ def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planne
         # the plan is the best estimate, up to the slowing its sampled paths needed
         assert trajectory.duration >= min(totals) - 1e-6
         assert trajectory.duration <= min(totals) * 1.5
+    assert checked >= 2
 
 
 def test_start_a_turn_away_is_not_unwound(planner, fresh):
@@ -384,6 +392,10 @@ def test_unreachable_slot_fails_at_load_naming_it(tmp_path):
         ),
         (lambda d: d['safety']['obstacles'][1].update(name='table'), 'share a name'),
         (
+            lambda d: d['safety']['obstacles'][1].update(tasks=['kitchen']),
+            "'storage_rack' names unknown tasks kitchen",
+        ),
+        (
             lambda d: d['safety']['person_zone'].update(max_speed=float('nan')),
             'max_speed must be a finite number',
         ),
@@ -509,3 +521,21 @@ def _share_planner(request):
     if 'cli' in request.node.name and not FIXED_PLANNER:
         FIXED_PLANNER.append(request.getfixturevalue('planner'))
     yield
+
+
+def test_an_obstacle_in_the_way_is_avoided_by_a_raised_lift_or_named(tmp_path):
+    """A box over the shelf stack: the fetch, also raised, fails naming the body and the box."""
+    data = bundled_yaml()
+    data['safety']['obstacles'].append(
+        {'name': 'shelf_lid', 'centre': [0.32, -0.32, 0.22], 'size': [0.2, 0.2, 0.02]}
+    )
+    planner = FetchPlanner.from_files(write_yaml(tmp_path, data))
+    with pytest.raises(CollisionError, match=r"(j2n6s300_\w+|carried shelf).*shelf_lid"):
+        planner.plan('shelf', slot=0)
+
+
+def test_the_obstacles_of_a_task_are_those_of_its_cell():
+    cell = load_workcell()
+    names = {task: [o.name for o in cell.safety.obstacles_of(task)] for task in cell.tasks}
+    assert 'storage_rack' in names['shelf_game'] and 'storage_rack' not in names['bookcase']
+    assert {'table', 'tray', 'person'} <= set(names['bookcase'])
