@@ -17,8 +17,15 @@ RELEASED, DONE, FAILED = 'released', 'done', 'failed'
 ECHO_CHARS = 64
 
 
+def shorten(text: str) -> str:
+    """Text as put into a status value: itself, or its first ECHO_CHARS characters and a note."""
+    if len(text) <= ECHO_CHARS:
+        return text
+    return f'{text[:ECHO_CHARS]}... ({len(text)} characters)'
+
+
 def echo(text: str) -> str:
-    """Text as echoed into statuses and logs: at most ECHO_CHARS characters (repr-quoted)."""
+    """Text as quoted in a message or a log line: repr-quoted, at most ECHO_CHARS characters."""
     if len(text) <= ECHO_CHARS:
         return repr(text)
     return f'{text[:ECHO_CHARS]!r}... ({len(text)} characters)'

@@ -45,6 +45,7 @@ from assembly_assist.planner.fetch_execution import (
     ActiveFetch,
     echo,
     near,
+    shorten,
     start_joints,
 )
 from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
@@ -443,7 +444,7 @@ class FetchPlannerNode(Node):
         Every status also says how many requests wait and what is on the tray and at the handover.
         """
         values = {
-            'part': part if part in self.planner.parts else echo(part),
+            'part': shorten(part),
             'duration': '' if duration is None else f'{duration:.3f}',
             'slot': slot,
             'destination': destination,

@@ -12,6 +12,7 @@ from assembly_assist.planner.fetch_execution import (
     RELEASED,
     ActiveFetch,
     echo,
+    shorten,
     start_joints,
 )
 
@@ -64,7 +65,8 @@ def test_the_way_home_releases_nothing():
 
 
 def test_user_text_is_echoed_short():
-    assert echo('shelf') == "'shelf'"
+    assert echo('shelf') == "'shelf'" and shorten('shelf') == 'shelf'
+    assert shorten('y' * 100).endswith('... (100 characters)') and len(shorten('y' * 100)) < 90
     long = 'x' * 1_000_000
     assert len(echo(long)) < ECHO_CHARS + 40 and echo(long).endswith('(1000000 characters)')
 

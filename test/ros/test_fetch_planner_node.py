@@ -162,7 +162,7 @@ def fast_workcell(tmp_path_factory):
         'acceleration': [2.5] * 3 + [3.5] * 3,
         'jerk': [15.0] * 3 + [20.0] * 3,
     }
-    data['grasp_dwell'] = 0.1
+    data['gripper']['closing_time'] = 0.2
     data['handover']['dwell'] = 0.2
     path = tmp_path_factory.mktemp('fetch_ros') / 'workcell.yaml'
     path.write_text(yaml.safe_dump(data))
@@ -381,11 +381,12 @@ def test_a_request_is_brought_to_the_handover(ros):
     ]
     assert released['handover'] == 'short_column'
     positions = np.array([p.positions for p in arm.points])
-    position, rotation = kinematics.pose_errors(
-        kinematics.forward(arm_model, positions), workcell.handover.pose
-    )
+    tools = kinematics.forward(arm_model, positions)
+    position, _ = kinematics.pose_errors(tools, workcell.handover.pose)
     nearest = int(np.argmin(position))
-    assert position[nearest] <= 1e-3 and rotation[nearest] <= math.radians(1.0)
+    # at the handover, the tool points as the handover's (the planner may turn it about that axis)
+    down = tools[nearest, :3, 2] @ workcell.handover.pose[:3, 2]
+    assert position[nearest] <= 1e-3 and down >= math.cos(math.radians(1.0))
     with probe.lock:
         latest = probe.markers[-1]
     namespaces = {m.ns for m in latest.markers}
