@@ -1,5 +1,4 @@
 """`assembly_assist simulate`, run as a user runs it."""
-import inspect
 import json
 import subprocess
 import sys
@@ -7,15 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from assembly_assist.method.predictors import TwoStagePredictor
-from assembly_assist.planner.fetch_planner import FetchPlanner
-
 ROOT = Path(__file__).resolve().parents[2]
 SHELF = ['--task', ROOT / 'config/tasks/shelf_game.yaml',
          '--demos', ROOT / 'data/shelf_game/shelf_game_demonstrations.csv']
 MEASURES = {'task_time', 'idle_time', 'ready_share', 'wasted'}
-MERGED_PREDICT_STEPS = hasattr(TwoStagePredictor, 'predict_steps')
-MERGED_DESTINATION = 'destination' in inspect.signature(FetchPlanner.plan).parameters
 
 
 def cli(*args):
@@ -94,7 +88,6 @@ def test_workcell_and_fetch_seconds_exclude_each_other(tmp_path):
     assert done.returncode == 2 and 'not allowed with argument' in done.stderr
 
 
-@pytest.mark.skipif(not MERGED_PREDICT_STEPS, reason='the predictors have no predict_steps yet')
 def test_every_method_on_the_bookcase(tmp_path):
     out = tmp_path / 'r.json'
     done = cli('simulate', '--task', ROOT / 'config/tasks/bookcase.yaml', '--demos',
@@ -107,8 +100,6 @@ def test_every_method_on_the_bookcase(tmp_path):
     check_report(report, methods, 18)
 
 
-@pytest.mark.skipif(not (MERGED_PREDICT_STEPS and MERGED_DESTINATION),
-                    reason='the planner has no destination or the predictors no predict_steps')
 def test_the_planners_fetch_times(tmp_path):
     out = tmp_path / 'r.json'
     done = cli('simulate', *SHELF, '--methods', 'none,two-stage,oracle', '--out', out,
