@@ -11,12 +11,17 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from assembly_assist.anticipation.scheduler import HANDOVER
+from assembly_assist.planner.errors import PlanningError
 
 HOME = 'home'
 
 
 class FetchTimeError(ValueError):
     """A fetch time that cannot be given (a part or slot the workcell lacks, a bad constant)."""
+
+
+class FetchRefused(Exception):
+    """The planner finds no motion for this fetch (a collision, say): the arm cannot do it."""
 
 
 class FetchTime(NamedTuple):
@@ -82,13 +87,22 @@ class PlannerFetchTimes:
         return len(self.planner.parts[part].slots)
 
     def fetch(self, place: str, part: str, slot: int, destination: str) -> FetchTime:
-        """The planned fetch's duration and release time (s); planned once per key."""
+        """The planned fetch's duration and release time (s); planned once per key.
+
+        Raises FetchRefused (with the planner's reason) when the planner finds no motion.
+        """
         key = (place, part, slot, destination)
         if key not in self._cache:
-            trajectory = self.planner.plan(part, start=self._joints(place), slot=slot,
-                                           destination=destination)
-            self._cache[key] = FetchTime(float(trajectory.duration),
-                                         float(trajectory.release_time))
+            try:
+                trajectory = self.planner.plan(part, start=self._joints(place), slot=slot,
+                                               destination=destination)
+            except PlanningError as error:
+                self._cache[key] = FetchRefused(str(error))
+            else:
+                self._cache[key] = FetchTime(float(trajectory.duration),
+                                             float(trajectory.release_time))
+        if isinstance(self._cache[key], FetchRefused):
+            raise self._cache[key]
         return self._cache[key]
 
     def _joints(self, place: str):

@@ -28,6 +28,9 @@ The rules (issue 9, "Stage parts before they are needed"):
    (``take``) leaves it; a part fetched by the person themselves (``fetched_by_person``) drops a
    waiting request of that type. Both count as got for the current step, until the next
    primary action (``primary_action_done``).
+7. A failure is not repeated. A part type whose fetch failed (the planner found no motion, or
+   the arm did not arrive) is not staged again until the next primary action; a request of it
+   is still tried (the person asked).
 """
 from __future__ import annotations
 
@@ -66,7 +69,8 @@ class StagingState:
     ``handover`` the parts released at the handover and not taken yet; ``moving`` the fetch in
     motion (None when the arm is free) and ``released`` whether its part has been put down
     (it is then on the tray or at the handover, the arm retreating); ``requests`` the parts asked
-    for and not started; ``got`` the parts the person has got since the last primary action.
+    for and not started; ``got`` the parts the person has got since the last primary action;
+    ``refused`` the part types whose fetch failed since then (rule 7).
     """
 
     tray: tuple
@@ -75,6 +79,7 @@ class StagingState:
     released: bool = False
     requests: tuple = ()
     got: tuple = ()
+    refused: tuple = ()
 
     @classmethod
     def empty(cls, tray_slots) -> StagingState:
@@ -121,11 +126,13 @@ def needs(predictions, min_probability=0.0) -> list:
 
 
 def uncovered(state: StagingState, predictions, min_probability=0.0) -> list:
-    """The needs no part the person got or no waiting part covers, in step order (rule 3)."""
+    """The needs no part the person got or no waiting part covers, in step order (rules 3, 7)."""
     got = Counter(state.got)
     waiting = state.waiting()
     left = []
     for need in needs(predictions, min_probability):
+        if need.part in state.refused:
+            continue
         if need.index == 0 and got[need.part] > 0:
             got[need.part] -= 1
         elif waiting[need.part] > 0:
@@ -199,10 +206,13 @@ def done(state: StagingState) -> StagingState:
 
 
 def failed(state: StagingState) -> StagingState:
-    """The fetch in motion failed before its release: the arm is free, nothing was put down."""
+    """The fetch in motion failed before its release: the arm is free, nothing was put down.
+
+    Its part type is not staged again until the next primary action (rule 7).
+    """
     if state.moving is None or state.released:
         raise SchedulerError('no unreleased fetch in motion to fail')
-    return replace(state, moving=None)
+    return replace(state, moving=None, refused=state.refused + (state.moving.part,))
 
 
 def request(state: StagingState, part: str) -> StagingState:
@@ -243,8 +253,11 @@ def fetched_by_person(state: StagingState, part: str) -> StagingState:
 
 
 def primary_action_done(state: StagingState) -> StagingState:
-    """The person completed a primary action: the parts got so far belong to a past step."""
-    return replace(state, got=())
+    """The person completed a primary action: the parts got so far belong to a past step.
+
+    The part types whose fetch failed may be tried again.
+    """
+    return replace(state, got=(), refused=())
 
 
 def request_within(state: StagingState, part: str, max_requests: int) -> StagingState:

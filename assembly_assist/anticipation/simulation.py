@@ -31,8 +31,11 @@ The arm
   next H steps (``predict_steps(history, H, rng)`` of the method's predictor, each step mapped to
   part types). A fetch from ``place`` (home, or where the previous fetch put its part down)
   takes the part type's next storage slot in turn and lasts what ``FetchTimes.fetch`` says; its
-  part is down at the release time, the arm free at the duration. The person's own fetches
-  take nothing from the arm's storage (refilled, as the workcell file assumes).
+  part is down at the release time, the arm free at the duration. A fetch the planner finds
+  no motion for (``FetchRefused``: a collision, say) is not started and its part type is not
+  staged again until the next primary action (the scheduler's rule 7), as in the node. The
+  person's own fetches take nothing from the arm's storage (refilled, as the workcell file
+  assumes).
 
 Methods: those of ``interfaces.METHODS`` (the trained predictors), ``none`` (no robot: the
 person fetches everything), ``reactive`` (no predictions: the arm only fetches what is asked
@@ -59,7 +62,7 @@ from scipy import stats
 from tqdm import tqdm
 
 from assembly_assist.anticipation import scheduler
-from assembly_assist.anticipation.fetch_times import HOME
+from assembly_assist.anticipation.fetch_times import HOME, FetchRefused
 from assembly_assist.anticipation.methods import (
     DEFAULT_HORIZON,
     NO_ROBOT,
@@ -151,6 +154,7 @@ class _Arm:
     release_at: float = 0.0
     done_at: float = 0.0
     started: int = 0
+    refused: int = 0  # fetches the planner found no motion for (not started)
     next_slot: dict = field(default_factory=dict)
 
 
@@ -223,7 +227,11 @@ class Session:
         elif self.robot:
             start = max(now, self.arm.done_at) if moving is not None else now
             origin = moving.destination if moving is not None else self.arm.place
-            release = start + self.times.fetch(origin, part, self._slot(part), HANDOVER).release
+            try:
+                release = start + self.times.fetch(origin, part, self._slot(part),
+                                                   HANDOVER).release
+            except FetchRefused:  # the arm cannot bring it: the person fetches it
+                release = math.inf
             if release + self.timing.take < own:
                 self.state = scheduler.request(self.state, part)
                 self.clock = now
@@ -281,12 +289,19 @@ class Session:
         """Start the scheduler's next fetch, if any, when the arm is free; True if started."""
         if not self.robot:
             return False
-        fetch = scheduler.next_fetch(self.state, self.predictions, self.min_probability)
-        if fetch is None:
-            return False
+        while True:
+            fetch = scheduler.next_fetch(self.state, self.predictions, self.min_probability)
+            if fetch is None:
+                return False
+            slot = self._slot(fetch.part)
+            try:
+                took = self.times.fetch(self.arm.place, fetch.part, slot, fetch.destination)
+            except FetchRefused:  # the planner finds no motion: the scheduler's rule 7
+                self.state = scheduler.failed(scheduler.start(self.state, fetch))
+                self.arm.refused += 1
+                continue
+            break
         begin = max(self.arm.free_at, self.clock)
-        slot = self._slot(fetch.part)
-        took = self.times.fetch(self.arm.place, fetch.part, slot, fetch.destination)
         self.arm.next_slot[fetch.part] = (slot + 1) % self.times.storage_slots(fetch.part)
         self.arm.release_at = begin + took.release
         self.arm.done_at = begin + took.duration

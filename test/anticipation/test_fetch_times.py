@@ -7,11 +7,13 @@ import pytest
 from assembly_assist.anticipation.fetch_times import (
     HOME,
     ConstantFetchTimes,
+    FetchRefused,
     FetchTime,
     FetchTimeError,
     PlannerFetchTimes,
 )
 from assembly_assist.anticipation.scheduler import HANDOVER
+from assembly_assist.planner.errors import PlanningError
 
 
 class FakePlanner:
@@ -73,3 +75,20 @@ def test_constant_times():
             ConstantFetchTimes(bad)
     with pytest.raises(FetchTimeError, match='tray slots'):
         ConstantFetchTimes(1.0, -1)
+
+
+def test_a_fetch_the_planner_refuses_is_refused_and_remembered():
+    class Refusing(FakePlanner):
+        def plan(self, part, start=None, slot=None, destination=HANDOVER):
+            if part == 'b' and destination == HANDOVER:
+                self.calls.append(part)
+                raise PlanningError('collision: carried b touches table')
+            return super().plan(part, start, slot, destination)
+
+    planner = Refusing()
+    times = PlannerFetchTimes(planner, ('a', 'b'))
+    for _ in range(2):
+        with pytest.raises(FetchRefused, match='carried b touches table'):
+            times.fetch('home', 'b', 0, HANDOVER)
+    assert planner.calls == ['b']  # planned once
+    assert times.fetch('home', 'a', 0, HANDOVER).duration == 11.0

@@ -1,4 +1,6 @@
 """The fetch scheduler's rules (anticipation.scheduler), one test or more per rule."""
+import dataclasses
+
 import pytest
 
 from assembly_assist.anticipation import scheduler
@@ -160,4 +162,4 @@ def test_events_that_do_not_fit_the_state_are_errors():
     with pytest.raises(SchedulerError, match='unknown place'):
         scheduler.take(state, 'shelf', 'floor')
     failed = scheduler.failed(scheduler.start(state, Fetch('shelf', 'tray_1')))
-    assert failed == state
+    assert failed == dataclasses.replace(state, refused=('shelf',))  # rule 7

@@ -47,3 +47,17 @@ def test_a_part_the_person_got_comes_from_the_handover_then_the_tray_then_storag
     state, place = scheduler.person_got(state, 'shelf')
     assert place == 'storage' and state.requests == ()  # fetched themselves: request dropped
     assert state.got == ('shelf',) * 3
+
+
+def test_a_failed_part_type_is_not_staged_again_until_the_next_primary_action():
+    state = StagingState.empty(TRAY)
+    coming = [scheduler.Predicted(('shelf', 'long_column'), 1.0)]
+    fetch = scheduler.next_fetch(state, coming)
+    assert fetch.part == 'shelf'
+    state = scheduler.failed(scheduler.start(state, fetch))
+    assert state.refused == ('shelf',)
+    assert scheduler.next_fetch(state, coming).part == 'long_column'  # the next need instead
+    state = scheduler.request(state, 'shelf')  # a request of it is still tried
+    assert scheduler.next_fetch(state, coming) == Fetch('shelf', HANDOVER, requested=True)
+    state = scheduler.primary_action_done(scheduler.cancel(state)[0])
+    assert state.refused == () and scheduler.next_fetch(state, coming).part == 'shelf'
