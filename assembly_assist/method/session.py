@@ -99,11 +99,6 @@ class History:
         self._pending: list[str] = []
 
     @property
-    def steps_text(self) -> str:
-        """The next ``horizon`` steps as ``/assembly/predicted_steps`` carries them."""
-        return format_steps(self.steps, self.confidence_threshold)
-
-    @property
     def time_step(self) -> int:
         """Number of primary actions performed so far (t)."""
         return len(self.primaries)
