@@ -35,7 +35,15 @@ from assembly_assist.anticipation.scheduler import (
     SchedulerError,
     StagingState,
 )
-from assembly_assist.interfaces import FETCH_TOPICS, QOS, TOPICS, StepTextError, parse_steps
+from assembly_assist.interfaces import (
+    FETCH_TOPICS,
+    QOS,
+    TOPICS,
+    StepTextError,
+    TextError,
+    bare_token,
+    parse_steps,
+)
 from assembly_assist.io.resources import ARM_URDF, bundled_path, task_path
 from assembly_assist.io.task_file import load_task
 from assembly_assist.method.task import TaskError
@@ -53,7 +61,13 @@ from assembly_assist.planner.kinematics import FINGER_NAMES, JOINT_NAMES, Kinema
 from assembly_assist.planner.markers import tool_path_marker, workcell_markers
 from assembly_assist.planner.workcell import WorkcellError
 from assembly_assist.ros.marker_messages import to_marker_array
-from assembly_assist.ros.node_util import Parameter, declare_parameters, qos_profile, run_node
+from assembly_assist.ros.node_util import (
+    Parameter,
+    declare_parameters,
+    deep_qos,
+    qos_profile,
+    run_node,
+)
 
 NODE_NAME = 'fetch_planner_node'
 PARAMETERS = {
@@ -231,7 +245,7 @@ class FetchPlannerNode(Node):
             self.on_predicted_steps,
             qos_profile(QOS['predicted_steps_topic']),
         )
-        actions = qos_profile(QOS['primary_action_topic'])
+        actions = deep_qos(QOS['primary_action_topic'])  # a burst of a session loses nothing
         self.create_subscription(String, value['primary_action_topic'], self.on_primary, actions)
         self.create_subscription(
             String, value['secondary_action_topic'], self.on_secondary, actions
@@ -251,7 +265,12 @@ class FetchPlannerNode(Node):
         )
 
     def on_predicted_steps(self, message: String) -> None:
-        """Keep the latest predicted steps; an abstained step ('') is not staged."""
+        """Keep the latest predicted steps; an abstained step ('') is not staged.
+
+        The topic carries no probabilities: a published step counts as certain, and unlikely
+        steps are those infer_node abstains on (its confidence_threshold). With horizon 1 an
+        abstention is the empty text, which stages nothing either.
+        """
         try:
             steps = parse_steps(message.data)
         except StepTextError as error:
@@ -265,7 +284,11 @@ class FetchPlannerNode(Node):
 
     def on_request(self, message: String) -> None:
         """Queue a fetch of one part type to the handover, or refuse it with a failed status."""
-        part = message.data.strip()
+        try:
+            part = bare_token(message.data)
+        except TextError as error:
+            self.refuse(message.data, f'not a part type: {error}')
+            return
         if part not in self.planner.parts:
             known = ', '.join(self.planner.parts)
             self.refuse(part, f'unknown part {echo(part)} (parts: {known})')
@@ -279,7 +302,11 @@ class FetchPlannerNode(Node):
 
     def on_cancel(self, message: String) -> None:
         """Drop the waiting requests of a part type ('' or '*': all of them)."""
-        part = message.data.strip()
+        try:
+            part = bare_token(message.data)
+        except TextError as error:
+            self.get_logger().warning(f'ignoring a cancel: {error}', throttle_duration_sec=5.0)
+            return
         self.state, dropped = scheduler.cancel(self.state, None if part in ('', '*') else part)
         for each in dropped:
             self.publish_status('cancelled', each, destination=HANDOVER)
@@ -288,7 +315,10 @@ class FetchPlannerNode(Node):
 
     def on_secondary(self, message: String) -> None:
         """The person took a part: from the handover, the tray, or storage (scheduler rule 6)."""
-        text = message.data.strip()
+        try:
+            text = bare_token(message.data)
+        except TextError:
+            text = message.data  # named in the warning below, as any other unknown text
         part = self.part_of(text)
         if part is None:
             self.get_logger().warning(

@@ -518,7 +518,11 @@ def test_long_or_unknown_requests_are_refused_and_echoed_short(stub_node):
     state, part, values = node.published[-1]
     assert state == 'failed' and len(part) == 1_000_000  # the status publisher shortens it
     assert len(values['reason']) < 200 and '(1000000 characters)' in values['reason']
-    assert node.state.requests == ()
+    for text in ('shelf\u00a0', '\x1fshelf', 'shelf\x00', ' ' * 20 + 'shelf'):
+        node.on_request(String(data=text))
+        assert node.published[-1][0] == 'failed', repr(text)
+    node.on_request(String(data=' shelf '))  # ASCII whitespace around a token is fine
+    assert node.published[-1][0] == 'queued' and node.state.requests == ('shelf',)
 
 
 def test_the_persons_secondary_actions_update_the_tray_and_bad_ones_are_ignored(stub_node):

@@ -44,3 +44,18 @@ def test_a_parameter_of_the_wrong_type_is_one_line_and_exit_code_1(name, paramet
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f'{name}: error: '), result.stderr
     assert parameter.split(':=')[0] in result.stderr
+
+
+@pytest.mark.parametrize('node', ['infer_node', 'fetch_planner_node', 'sim_arm_node'])
+def test_each_params_file_sets_every_parameter_of_its_node(node):
+    """config/<node>.yaml lists every declared parameter with its default (infer_node: not the
+    model, left to the bundled one)."""
+    import importlib
+
+    module = importlib.import_module(f'assembly_assist.ros.{node}')
+    name = {'fetch_planner_node': 'fetch_planner', 'sim_arm_node': 'sim_arm'}.get(node, node)
+    values = yaml.safe_load((ROOT / f'config/{name}.yaml').read_text())[node]['ros__parameters']
+    declared = set(module.PARAMETERS) - ({'model'} if node == 'infer_node' else set())
+    assert set(values) == declared
+    for key, value in values.items():
+        assert value == module.PARAMETERS[key].default, key
