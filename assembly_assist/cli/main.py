@@ -136,7 +136,7 @@ def build_parser():
     p.add_argument('--task', help='task name whose parts are used (default: any)')
 
     p = sub.add_parser('demo', help='train, bring the nodes up and replay a bundled session')
-    p.add_argument('--rate', type=float, default=4.0, help='replay rate')
+    p.add_argument('--rate', type=float, default=1.0, help='replay rate (1: the recorded pace)')
     p.add_argument('--work-dir', default='out/demo', help='where the model and recordings go')
 
     p = sub.add_parser('bag', help='session bag tools')
