@@ -19,7 +19,9 @@ Motion pieces, each blended into the next without stopping except at the rests:
   lift line's end and the place line's start at their blend speeds (q' v and q'' v^2, v half
   each line's speed limit at that end), so lift and carry are passed moving. It is kept only
   if the tool stays within max_tilt of pointing down at 25 samples (every sample in
-  `validate`) and slowed until the tool and the part move slowly in any person zone.
+  `validate`) and slowed where the tool or the part would move too fast in a person zone:
+  along its own joint curve on that stretch only (`trajectory.slowed_segment`), else, if
+  that breaks a joint limit, re-planned with softer limits or slower as a whole.
 The carry waypoint is the nearest point, along the configured approach direction or a few
 around it, where the carried part (its corners' cylinder about the tool axis) is outside
 every person zone (safety.person_zone around the handover and every tray slot): in a zone
@@ -64,6 +66,8 @@ from assembly_assist.planner.trajectory import (
     sample_profile,
     sample_segment,
     segment,
+    slowed_segment,
+    smoothstep,
     time_path,
 )
 from assembly_assist.planner.workcell import PartType, Slot, Workcell, WorkcellError, load_workcell
@@ -100,6 +104,11 @@ SPEED_MARGIN = 0.95
 #: Times a free segment is slowed down (by trajectory.SLOWER each) to keep the person's speed.
 SLOWDOWNS = 12
 SLOWER = 0.8
+#: Ramps (s) into and out of a carry's slow stretch near the person, shortest first.
+RAMPS = (0.4, 0.8, 1.6)
+#: Shares of the acceleration and jerk limits of a carry re-planned to leave its slowed
+#: stretch headroom (the ramps add q' dr/dtau r and more to the joints' accelerations).
+SOFTER = (0.8, 0.6)
 
 
 Check = Callable[['FetchTrajectory'], None]
@@ -129,7 +138,8 @@ class Candidate:
 
     paths: approach, lift, place and retreat lines (JointPath); pieces: their (end, speed
     cap) lists; blends: the tool speeds (m/s) leaving the lift and entering the place line;
-    carry: the ruckig joint segment between them; poses: the tool pose of each Cartesian
+    carry: the sampled joint segment between them (positions, velocities, accelerations
+    at t = period, ..., its end); poses: the tool pose of each Cartesian
     waypoint; durations: the fixed part's duration (s) per approach entry speed (0: the free
     segment stops at the pre-grasp); low, high: each joint's extremes over the chain.
     """
@@ -461,12 +471,11 @@ class FetchPlanner:
         distance = np.linalg.norm(points[..., None, :] - self.zones, axis=-1)
         return bool(distance.min() >= self.workcell.safety.person_radius + ZONE_MARGIN)
 
-    def _slow_near_person(self, carry, corners: np.ndarray) -> bool:
-        """Whether a carry segment moves the tool and the part slowly near the person.
+    def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
+        """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
 
         At every sample, the tool point and the part's corners (8, 3, tool frame).
         """
-        positions = sample_segment(carry, self.workcell.sample_period)[0]
         tools = kinematics.forward(self.arm, positions)
         points = np.concatenate(
             [
@@ -476,11 +485,35 @@ class FetchPlanner:
             ],
             axis=1,
         )
-        speeds = self._zone_speeds(points)
-        return bool(
-            speeds.max(initial=0.0) <= SPEED_MARGIN * self.workcell.safety.person_max_speed
-        )
+        return self._zone_speeds(points)
 
+    def _carry_samples(self, carry, start: np.ndarray, corners: np.ndarray):
+        """The sampled carry, slowed only near the person, or None.
+
+        Where the tool or the part would move faster than SPEED_MARGIN times the person's
+        max_speed in a zone, the carry runs slower along the same joint curve
+        (`slowed_segment`, ramps of RAMPS tried in turn) and must then keep every joint
+        limit and the speed; else the whole segment is slowed (`scaled`, SLOWER each time).
+        """
+        period = self.workcell.sample_period
+        limit = SPEED_MARGIN * self.workcell.safety.person_max_speed
+        samples = sample_segment(carry, period)
+        speeds = self._carried_speeds(np.vstack([start[None], samples[0]]), corners)
+        fast = np.flatnonzero(speeds > limit)
+        if not len(fast):
+            return samples
+        window = (fast[0] * period, (fast[-1] + 1) * period)
+        for ramp in RAMPS:
+            try:
+                slowed = slowed_segment(carry, window, limit / speeds.max(), ramp, period)
+            except TrajectoryError:
+                break
+            steps = self._carried_speeds(np.vstack([start[None], slowed[0]]), corners)
+            if steps.max(initial=0.0) <= limit and within_joint_limits(
+                slowed, self.limits, period
+            ):
+                return slowed
+        return None
     def _line(self, s, joints, poses, corners, speed) -> tuple:
         """A Cartesian line as (JointPath, pieces), the pieces capped near the person."""
         return JointPath.through(s, joints), self._pieces(s, poses, corners, speed, ())
@@ -530,11 +563,18 @@ class FetchPlanner:
         tools = kinematics.forward(self.arm, coarse)
         if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
             return None
-        limits = self.limits
-        for k in range(SLOWDOWNS):
-            if self._slow_near_person(carry, place[3]):
+        softer = Limits(
+            lower=self.limits.lower,
+            upper=self.limits.upper,
+            velocity=self.limits.velocity,
+            acceleration=self.limits.acceleration * SOFTER[0],
+            jerk=self.limits.jerk * SOFTER[1],
+        )
+        tried = [softer] + [scaled(self.limits, SLOWER ** (k + 1)) for k in range(SLOWDOWNS)]
+        for limits in tried:
+            sampled = self._carry_samples(carry, q_lift, place[3])
+            if sampled is not None:
                 break
-            limits = scaled(self.limits, SLOWER ** (k + 1))
             try:
                 carry = segment(
                     q_lift,
@@ -550,7 +590,8 @@ class FetchPlanner:
                 return None  # the blends are too fast for a carry this slow
         else:
             return None
-        rest = sum(t.duration for t in timed) + carry.duration + dwell
+        sampled[0][-1] = place_path.joints[0]
+        rest = sum(t.duration for t in timed) + len(sampled[0]) * period + dwell
         approach_path, approach_pieces = approach
         durations = {}
         for entry in {0.0, self._entry_speed(approach_path, approach_pieces)}:
@@ -569,7 +610,7 @@ class FetchPlanner:
             paths=(approach_path, lift_path, place_path, retreat_line[0]),
             pieces=(approach_pieces, lift_pieces, place_pieces, retreat_line[1]),
             blends=(leave, enter),
-            carry=carry,
+            carry=sampled,
             poses=poses,
             durations=durations,
             low=chain.min(axis=0),
@@ -779,9 +820,7 @@ class FetchPlanner:
                     raise TrajectoryError('a Cartesian line cannot be timed within the limits')
                 sampled.append(samples)
                 if i == 1:
-                    carry = sample_segment(candidate.carry, period)
-                    carry[0][-1] = candidate.paths[2].joints[0]
-                    sampled.append(carry)
+                    sampled.append(candidate.carry)
             candidate.samples[entry] = tuple(sampled)
         return candidate.samples[entry]
 
@@ -1136,12 +1175,6 @@ def release_turns(difference: float) -> np.ndarray:
     """
     base = math.remainder(difference, math.pi)
     return np.array([t for t in (base - math.pi, base, base + math.pi) if abs(t) <= math.pi])
-
-
-def smoothstep(x: np.ndarray) -> tuple:
-    """Quintic 0..1 ramp with zero first and second derivatives at both ends, and its slope."""
-    x = np.clip(x, 0.0, 1.0)
-    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2), 30.0 * x**2 * (1.0 - x) ** 2
 
 
 def part_corners(part: PartType, slot: Slot, grasps: np.ndarray) -> np.ndarray:

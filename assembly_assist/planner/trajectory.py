@@ -167,6 +167,69 @@ def sample_profile(profile, times: np.ndarray) -> tuple:
     return position, velocity, acceleration
 
 
+#: Integration steps per sample period of the time warp of `slowed_segment`.
+WARP_STEPS = 4
+
+
+def slowed_segment(
+    computed: ruckig.Trajectory, window: tuple, rate: float, ramp: float, period: float
+) -> tuple:
+    """Samples (positions, velocities, accelerations) of a segment run slower inside a window.
+
+    The segment's own time tau runs at rate dtau/dt = r: 1 outside [window[0] - ramp,
+    window[1] + ramp] (clipped to the segment), at most rate on the window, joined by
+    smoothstep ramps of length ramp (s of tau). Joints then move along the same curve as the
+    segment: q'(tau) r and q''(tau) r^2 + q'(tau) dr/dtau r by the chain rule, so the ends keep
+    the segment's states (the blends into its neighbours). The rate on the window is lowered
+    below rate, by bisection, until the duration is a whole number of periods; samples at t =
+    period, ..., duration, the last exactly at the segment's end. The result keeps no limit by
+    construction: the caller checks it (the extra term q' dr/dtau r grows as the ramp shortens).
+    """
+    end = float(computed.duration)
+    first, last = max(0.0, window[0] - ramp), min(end, window[1] + ramp)
+    tau = np.linspace(0.0, end, max(2, int(math.ceil(WARP_STEPS * end / period)) + 1))
+
+    def rates(low: float) -> tuple:
+        into = np.clip((tau - first) / max(window[0] - first, 1e-9), 0.0, 1.0)
+        out = np.clip((last - tau) / max(last - window[1], 1e-9), 0.0, 1.0)
+        (rising, rise), (falling, fall) = smoothstep(into), smoothstep(out)
+        share = np.minimum(rising, falling)
+        slope = np.where(
+            tau < window[0],
+            rise / max(window[0] - first, 1e-9),
+            -fall / max(last - window[1], 1e-9),
+        )
+        slope = np.where((tau >= window[0]) & (tau <= window[1]), 0.0, slope)
+        return 1.0 - (1.0 - low) * share, -(1.0 - low) * slope
+
+    def elapsed(low: float) -> np.ndarray:
+        inverse = 1.0 / rates(low)[0]
+        steps = np.diff(tau) * (inverse[1:] + inverse[:-1]) / 2.0
+        return np.concatenate([[0.0], np.cumsum(steps)])
+
+    count = int(math.ceil(elapsed(rate)[-1] / period - 1e-9))
+    low, high = 0.05 * rate, rate
+    if elapsed(low)[-1] < count * period:
+        raise TrajectoryError('the slowed segment cannot reach a whole number of periods')
+    for _ in range(40):
+        middle = (low + high) / 2.0
+        low, high = (middle, high) if elapsed(middle)[-1] >= count * period else (low, middle)
+    clock = elapsed(low)
+    at = np.interp(period * np.arange(1, count + 1), clock, tau)
+    at[-1] = end
+    r = np.interp(at, tau, rates(low)[0])
+    dr = np.interp(at, tau, rates(low)[1])
+    columns = [sample_profile(profile, at) for profile in computed.profiles[0]]
+    q, v, a = (np.stack([column[k] for column in columns], axis=1) for k in range(3))
+    return q, v * r[:, None], a * (r**2)[:, None] + v * (dr * r)[:, None]
+
+
+def smoothstep(x: np.ndarray) -> tuple:
+    """Quintic 0..1 ramp with zero first and second derivatives at both ends, and its slope."""
+    x = np.clip(x, 0.0, 1.0)
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2), 30.0 * x**2 * (1.0 - x) ** 2
+
+
 #: Times the meeting speeds of a path's pieces are lowered when ruckig finds no profile.
 BOUNDARY_RETRIES = 4
 #: Shares of each joint's acceleration and jerk limit given to the chain-rule terms of a path:

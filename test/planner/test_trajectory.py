@@ -15,6 +15,8 @@ from assembly_assist.planner.trajectory import (
     check_limits,
     rest_to_rest,
     sample_segment,
+    segment,
+    slowed_segment,
 )
 
 PERIOD = 0.01
@@ -138,3 +140,27 @@ def test_check_limits_catches_each_violation(trajectory, field, change, label):
 def test_ruckig_rejects_nan_with_a_trajectory_error():
     with pytest.raises(TrajectoryError, match='ruckig'):
         rest_to_rest(np.full(6, np.nan), np.zeros(6), LIMITS, PERIOD)
+
+
+def test_slowed_segment_keeps_the_curve_and_the_end_states():
+    start, goal = np.zeros(6), np.array([1.0, -0.8, 0.6, 1.5, -1.2, 0.9])
+    moving = np.array([0.1, -0.05, 0.02, 0.1, -0.1, 0.05])
+    computed = segment(start, goal, LIMITS, PERIOD, target_velocity=moving)
+    plain = sample_segment(computed, PERIOD)
+    window = (0.4 * computed.duration, 0.6 * computed.duration)
+    positions, velocities, accelerations = slowed_segment(computed, window, 0.5, 1.0, PERIOD)
+    assert len(positions) > len(plain[0])
+    assert np.allclose(positions[-1], goal, atol=1e-12)
+    assert np.allclose(velocities[-1], moving, atol=1e-9)  # still blends into what follows
+    assert np.allclose(positions[:5], plain[0][:5], atol=1e-6)  # unchanged before the ramp
+    # on the segment's own curve: every sample is the segment at some time of its own
+    dense = np.array([computed.at_time(t)[0] for t in np.linspace(0, computed.duration, 4001)])
+    gaps = np.linalg.norm(positions[:, None] - dense[None], axis=-1).min(axis=1)
+    assert gaps.max() < 2e-3
+    # at most half the speed inside the window (lowered a little to whole periods)
+    middle = computed.at_time(0.5 * computed.duration)
+    k = int(np.argmin(np.linalg.norm(positions - middle[0], axis=1)))
+    ratio = velocities[k] @ np.array(middle[1]) / (np.array(middle[1]) @ np.array(middle[1]))
+    assert 0.45 < ratio <= 0.5 + 1e-3
+    steps = np.diff(positions, axis=0) / PERIOD
+    assert np.allclose(steps, (velocities[1:] + velocities[:-1]) / 2.0, atol=1e-3)
