@@ -111,18 +111,19 @@ def forward(arm: Arm, q) -> np.ndarray:
 def _frames(arm: Arm, q) -> tuple:
     """Joint frames (..., 6, 4, 4) (after each origin, before its turn) and tool poses."""
     q = np.asarray(q, dtype=np.float64)
-    current = np.broadcast_to(np.eye(4), q.shape[:-1] + (4, 4))
-    cos, sin = np.cos(q), np.sin(q)
-    joints = []
-    for i, origin in enumerate(arm.origins):
-        current = current @ origin
+    cos, sin = np.cos(q)[..., None], np.sin(q)[..., None]
+    # Rz(q_i) @ origin_(i+1) for all joints at once (a turn about z mixes the first two rows)
+    after = np.broadcast_to(np.concatenate([arm.origins[1:], arm.tool[None]]), q.shape + (4, 4))
+    after = after.copy()
+    row0, row1 = after[..., 0, :].copy(), after[..., 1, :]
+    after[..., 0, :] = cos * row0 - sin * row1
+    after[..., 1, :] = sin * row0 + cos * row1
+    current = np.broadcast_to(arm.origins[0], q.shape[:-1] + (4, 4))
+    joints = [current]
+    for i in range(len(arm.origins)):
+        current = current @ after[..., i, :, :]
         joints.append(current)
-        turned = current.copy()
-        c, s = cos[..., i, None], sin[..., i, None]
-        turned[..., :, 0] = c * current[..., :, 0] + s * current[..., :, 1]
-        turned[..., :, 1] = c * current[..., :, 1] - s * current[..., :, 0]
-        current = turned
-    return np.stack(joints, axis=-3), current @ arm.tool
+    return np.stack(joints[:-1], axis=-3), current
 
 
 def jacobian(arm: Arm, q) -> tuple:
@@ -130,7 +131,14 @@ def jacobian(arm: Arm, q) -> tuple:
     joints, tool = _frames(arm, q)
     axes = joints[..., :3, 2]
     lever = tool[..., None, :3, 3] - joints[..., :3, 3]
-    linear = np.cross(axes, lever)
+    linear = np.stack(  # axes x lever, written out: np.cross costs more than the rest here
+        [
+            axes[..., 1] * lever[..., 2] - axes[..., 2] * lever[..., 1],
+            axes[..., 2] * lever[..., 0] - axes[..., 0] * lever[..., 2],
+            axes[..., 0] * lever[..., 1] - axes[..., 1] * lever[..., 0],
+        ],
+        axis=-1,
+    )
     return np.concatenate([linear, axes], axis=-1).swapaxes(-1, -2), tool
 
 

@@ -189,23 +189,19 @@ def slowed_segment(
     first, last = max(0.0, window[0] - ramp), min(end, window[1] + ramp)
     tau = np.linspace(0.0, end, max(2, int(math.ceil(WARP_STEPS * end / period)) + 1))
 
-    def rates(low: float) -> tuple:
-        into = np.clip((tau - first) / max(window[0] - first, 1e-9), 0.0, 1.0)
-        out = np.clip((last - tau) / max(last - window[1], 1e-9), 0.0, 1.0)
-        (rising, rise), (falling, fall) = smoothstep(into), smoothstep(out)
-        share = np.minimum(rising, falling)
-        slope = np.where(
-            tau < window[0],
-            rise / max(window[0] - first, 1e-9),
-            -fall / max(last - window[1], 1e-9),
-        )
-        slope = np.where((tau >= window[0]) & (tau <= window[1]), 0.0, slope)
-        return 1.0 - (1.0 - low) * share, -(1.0 - low) * slope
+    into = np.clip((tau - first) / max(window[0] - first, 1e-9), 0.0, 1.0)
+    out = np.clip((last - tau) / max(last - window[1], 1e-9), 0.0, 1.0)
+    (rising, rise), (falling, fall) = smoothstep(into), smoothstep(out)
+    share = np.minimum(rising, falling)  # r = 1 - (1 - low) share
+    slope = np.where(
+        tau < window[0], rise / max(window[0] - first, 1e-9), -fall / max(last - window[1], 1e-9)
+    )
+    slope = np.where((tau >= window[0]) & (tau <= window[1]), 0.0, slope)  # d share / d tau
+    steps = np.diff(tau) / 2.0
 
     def elapsed(low: float) -> np.ndarray:
-        inverse = 1.0 / rates(low)[0]
-        steps = np.diff(tau) * (inverse[1:] + inverse[:-1]) / 2.0
-        return np.concatenate([[0.0], np.cumsum(steps)])
+        inverse = 1.0 / (1.0 - (1.0 - low) * share)
+        return np.concatenate([[0.0], np.cumsum(steps * (inverse[1:] + inverse[:-1]))])
 
     count = int(math.ceil(elapsed(rate)[-1] / period - 1e-9))
     low, high = 0.05 * rate, rate
@@ -217,8 +213,8 @@ def slowed_segment(
     clock = elapsed(low)
     at = np.interp(period * np.arange(1, count + 1), clock, tau)
     at[-1] = end
-    r = np.interp(at, tau, rates(low)[0])
-    dr = np.interp(at, tau, rates(low)[1])
+    r = 1.0 - (1.0 - low) * np.interp(at, tau, share)
+    dr = -(1.0 - low) * np.interp(at, tau, slope)
     columns = [sample_profile(profile, at) for profile in computed.profiles[0]]
     q, v, a = (np.stack([column[k] for column in columns], axis=1) for k in range(3))
     return q, v * r[:, None], a * (r**2)[:, None] + v * (dr * r)[:, None]
