@@ -41,6 +41,7 @@ def run(args=None) -> int:
         )
         print_planning_times(planner)
         print_fetches(planner)
+        print_breakdown(planner)
         print_random_starts(planner)
     print_ik(arm, planner.restarts)
     return 0
@@ -130,6 +131,39 @@ def print_fetches(planner: FetchPlanner) -> None:
         f'{RELEASE_TARGET:.0f} s), ratio {ratios.min():.2f}..{ratios.max():.2f} (median '
         f'{np.median(ratios):.2f}; {np.mean(ratios <= RATIO_TARGET):.0%} within {RATIO_TARGET})'
     )
+
+
+#: Pieces of a fetch between consecutive waypoints (the dwells at the grasp and the release
+#: count with the piece after them).
+PIECES = ('to pre_grasp', 'approach', 'lift', 'carry', 'place', 'retreat')
+
+
+def breakdown(trajectory: FetchTrajectory, velocity: np.ndarray) -> list:
+    """(duration, bound) (s) of each of PIECES: the bound is its slowest joint at full speed."""
+    marks = [0] + [w.index for w in trajectory.waypoints]
+    found = []
+    for first, last in zip(marks[:-1], marks[1:]):
+        travel = np.abs(np.diff(trajectory.positions[first : last + 1], axis=0)).sum(axis=0)
+        found.append(((last - first) * trajectory.sample_period, float(np.max(travel / velocity))))
+    return found
+
+
+def print_breakdown(planner: FetchPlanner) -> None:
+    """Where the time goes: each piece of the first slot's fetches from home, against its bound."""
+    print(
+        f'task {planner.task}: pieces of the fetches from home (slot 0), duration / bound (s); '
+        'lift and retreat include the dwell before them'
+    )
+    print(f'  {"part":<14}{"to":<10}' + ''.join(f'{name:>14}' for name in PIECES))
+    destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]
+    for part in planner.parts:
+        for destination in destinations:
+            trajectory = planner.plan(part, slot=0, destination=destination)
+            pieces = breakdown(trajectory, planner.limits.velocity)
+            print(
+                f'  {part:<14}{destination:<10}'
+                + ''.join(f'{f"{d:.2f} / {b:.2f}":>14}' for d, b in pieces)
+            )
 
 
 def print_random_starts(planner: FetchPlanner) -> None:
