@@ -24,8 +24,10 @@ Motion pieces, each blended into the next without stopping except at the rests:
   that breaks a joint limit, re-planned with softer limits or slower as a whole.
 The carry waypoint is the nearest point, along the configured approach direction or a few
 around it, where the carried part (its corners' cylinder about the tool axis) is outside
-every person zone (safety.person_zone around the handover and every tray slot): in a zone
-the lines are capped so that no corner of the part moves faster than its max_speed, at a
+every person zone (safety.person_zone around the handover and every tray slot); for a tray
+slot the candidates of the PLACE_LINES nearest such points (in different directions) are
+kept (a tray's shortest place line often passes near a wrist singularity). In a zone the
+lines are capped so that no corner of the part moves faster than its max_speed, at a
 constant orientation. Every result is validated sample by sample: the joint limits
 (`check_limits`; a sampled approach or retreat that breaks one is re-timed slower, a
 candidate whose lift, carry or place does is dropped for the next), and by forward
@@ -93,6 +95,10 @@ MAX_PAIRS = 12
 ZONE_MARGIN = 0.02
 #: Longest place line (m) searched for a carry waypoint outside the person zones.
 MAX_APPROACH = 1.0
+#: Carry waypoints (place lines) with candidates kept per slot and tray slot, shortest first:
+#: the shortest line is not always the fastest (one near a wrist singularity is slow); at
+#: the handover a second line gained nothing and doubled the cold planning time.
+PLACE_LINES = 2
 #: Fastest estimated candidates tried in turn until one samples within the limits.
 ASSEMBLY_TRIES = 8
 #: Samples of a candidate's carry segment checked for tilt while choosing (validate: all).
@@ -372,6 +378,7 @@ class FetchPlanner:
             self.arm, retreat_targets, release_joints, settings, MAX_KNOT_STEP
         )
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
+        kept, served = [], 0
         for offset in self._outside_zones(point, hull, destination.approach):
             carry_points = translated(releases, offset)
             s_place, place_targets = line_poses(carry_points, releases)
@@ -413,8 +420,12 @@ class FetchPlanner:
                     found.append(candidate)
                 if len(found) == MAX_PAIRS:
                     break
-            if found:
-                return found
+            kept += found
+            served += bool(found)
+            if served == (PLACE_LINES if destination.base else 1):
+                break
+        if kept:
+            return kept
         raise PlanningError(
             f"slot '{slot.name}' of part '{part.name}' to {destination.name}: no IK branch "
             'and rotation follows the whole chain (pre_grasp to retreat) within joint '
@@ -1190,7 +1201,7 @@ def part_corners(part: PartType, slot: Slot, grasps: np.ndarray) -> np.ndarray:
 
 
 def approach_directions(approach: np.ndarray) -> list:
-    """Unit approach directions: the configured one and ones turned from it.
+    """Distinct unit approach directions: the configured one and ones turned from it.
 
     Turned about the vertical by 45 and 90 degrees either way, and raised by 30 and 60.
     """
@@ -1201,9 +1212,11 @@ def approach_directions(approach: np.ndarray) -> list:
     for turn in (0.0, -math.pi / 4, math.pi / 4, -math.pi / 2, math.pi / 2):
         for lift in (0.0, math.pi / 6, math.pi / 3):
             a, e = azimuth + turn, min(elevation + lift, math.pi / 2)
-            found.append(
-                np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+            direction = np.array(
+                [math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)]
             )
+            if min(np.linalg.norm(direction - other) for other in found) > 1e-9:
+                found.append(direction)
     return found
 
 
