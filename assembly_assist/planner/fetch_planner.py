@@ -46,7 +46,7 @@ Plain Python: no ROS imports here.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,6 +101,8 @@ MAX_APPROACH = 1.0
 PLACE_LINES = 2
 #: Fastest estimated candidates tried in turn until one samples within the limits.
 ASSEMBLY_TRIES = 8
+#: Validated candidates offered to the checks (collisions) in turn, fastest first.
+CHECKED_TRIES = 4
 #: Samples of a candidate's carry segment checked for tilt while choosing (validate: all).
 TILT_SAMPLES = 25
 #: Distinct IK branches kept per grasp rotation (configurations 0.1 rad apart, turns aside).
@@ -188,8 +190,9 @@ class FetchPlanner:
     the slot if none passes). `next_slot[part]` is the index of the slot the next
     fetch of that part takes (in turn, wrapping around). checks: callables run on every
     validated fetch (for example collision checks); one raising PlanningError makes the
-    planner try once more with the lift waypoint (the start of the carry) raised by
-    safety.via_raise, then fail with the first error if a check refuses that too.
+    planner check the next fastest validated candidate (up to CHECKED_TRIES), then try once
+    more with the lift waypoint (the start of the carry) raised by safety.via_raise, then
+    fail with the first error if a check refuses those too.
     """
 
     def __init__(
@@ -263,13 +266,23 @@ class FetchPlanner:
     # -- candidates (cached per slot and destination) -------------------------------------
 
     def candidates(
-        self, task: str, part: PartType, slot: Slot, destination: str, raise_by: float = 0.0
+        self,
+        task: str,
+        part: PartType,
+        slot: Slot,
+        destination: str,
+        raise_by: float = 0.0,
+        skip: int = 0,
     ) -> list:
-        """The cached candidates of a slot and destination (carry raised by raise_by, m)."""
-        key = (task, part.name, slot.name, destination, raise_by)
+        """The cached candidates of a slot and destination.
+
+        raise_by: the carry raised by this (m); skip: the nearest carry waypoints with
+        candidates left out (the next ones taken instead).
+        """
+        key = (task, part.name, slot.name, destination, raise_by, skip)
         if key not in self.cache:
             self.cache[key] = self._solve_candidates(
-                task, part, slot, self.destinations[destination], raise_by
+                task, part, slot, self.destinations[destination], raise_by, skip
             )
         return self.cache[key]
 
@@ -328,7 +341,13 @@ class FetchPlanner:
         return np.array(joints).reshape(-1, 6), np.array(index, dtype=int)
 
     def _solve_candidates(
-        self, task: str, part: PartType, slot: Slot, destination: Destination, raise_by: float
+        self,
+        task: str,
+        part: PartType,
+        slot: Slot,
+        destination: Destination,
+        raise_by: float,
+        skip: int = 0,
     ) -> list:
         """Pair every grasp branch with every release branch of the same tool rotation.
 
@@ -420,9 +439,10 @@ class FetchPlanner:
                     found.append(candidate)
                 if len(found) == MAX_PAIRS:
                     break
-            kept += found
             served += bool(found)
-            if served == (PLACE_LINES if destination.base else 1):
+            if served > skip:
+                kept += found
+            if served == skip + (PLACE_LINES if destination.base else 1):
                 break
         if kept:
             return kept
@@ -693,7 +713,8 @@ class FetchPlanner:
         slot: index into the part's slots; None takes the next one in turn and advances it.
         destination: 'handover' or a tray slot name. The trajectory ends at rest at the
         retreat. Raises PlanningError, and returns nothing, when the fetch cannot be planned
-        or a check refuses it (after one more try with the lift raised by safety.via_raise).
+        or a check refuses it (after the candidates of the next carry waypoint, and once more
+        with the lift raised by safety.via_raise).
         """
         spec = self._part_type(part)
         begin = self._start_state(start)
@@ -702,35 +723,64 @@ class FetchPlanner:
             raise PlanningError(
                 f"unknown destination '{destination}' (valid: {', '.join(self.destinations)})"
             )
-        trajectory = self._checked(spec, spec.slots[index], destination, begin, 0.0)
+        trajectory = None
+        for raise_by, skip in ((0.0, 0), (0.0, 1), (self.workcell.safety.via_raise, 0)):
+            try:
+                found = self._checked(
+                    spec, spec.slots[index], destination, begin, raise_by, skip
+                )
+            except PlanningError as exc:
+                if not skip:
+                    raise
+                found = exc  # there is no further carry waypoint, or none of its chains fits
+            if not isinstance(found, PlanningError):
+                trajectory = found
+                break
+            trajectory = trajectory or found
         if isinstance(trajectory, PlanningError):
-            raised = self._checked(
-                spec, spec.slots[index], destination, begin, self.workcell.safety.via_raise
-            )
-            if isinstance(raised, PlanningError):
-                raise trajectory
-            trajectory = raised
+            raise trajectory
         if slot is None:
             self.next_slot[part] = (index + 1) % len(spec.slots)
         return trajectory
 
     def _checked(
-        self, spec: PartType, slot: Slot, destination: str, begin: np.ndarray, raise_by: float
+        self,
+        spec: PartType,
+        slot: Slot,
+        destination: str,
+        begin: np.ndarray,
+        raise_by: float,
+        skip: int = 0,
     ):
-        """The validated fetch, or the PlanningError of the first check that refuses it."""
-        trajectory = self._plan(spec, slot, destination, begin, raise_by)
-        for check in self.checks:
+        """The fastest validated fetch every check accepts, or the first check's PlanningError.
+
+        Up to CHECKED_TRIES validated candidates are checked in turn, fastest first.
+        """
+        refused = None
+        for trajectory in self._plan(spec, slot, destination, begin, raise_by, skip):
             try:
-                check(trajectory)
+                for check in self.checks:
+                    check(trajectory)
             except PlanningError as exc:
-                return exc
-        return trajectory
+                refused = refused or exc
+                continue
+            return trajectory
+        return refused
 
     def _plan(
-        self, spec: PartType, slot: Slot, destination: str, begin: np.ndarray, raise_by: float
-    ) -> FetchTrajectory:
-        """The fastest candidate from begin, assembled into one trajectory."""
-        candidates = self.candidates(self.task, spec, slot, destination, raise_by)
+        self,
+        spec: PartType,
+        slot: Slot,
+        destination: str,
+        begin: np.ndarray,
+        raise_by: float,
+        skip: int = 0,
+    ) -> Iterator[FetchTrajectory]:
+        """Validated trajectories of the fastest candidates from begin, fastest first.
+
+        Raises PlanningError when none validates.
+        """
+        candidates = self.candidates(self.task, spec, slot, destination, raise_by, skip)
         shifts, valid = self._turns(candidates, begin)
         pre = np.array([c.paths[0].joints[0] for c in candidates]) + shifts
         bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=1)
@@ -760,18 +810,24 @@ class FetchPlanner:
             )
         timed.sort(key=lambda option: option[:2])
         failure = 'no candidate chain can be reached from the start within the joint limits'
+        offered = 0
         for _, _, candidate, shift, entry, free in timed[:ASSEMBLY_TRIES]:
             try:
                 trajectory = self._assemble(
                     spec, slot, destination, begin, candidate, shift, entry, free
                 )
                 self.validate(trajectory)
-                return trajectory
             except (TrajectoryError, PlanningError) as exc:
                 failure = str(exc)  # its samples break a limit or a rule: the next fastest
-        raise PlanningError(
-            f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {failure}"
-        )
+                continue
+            yield trajectory
+            offered += 1
+            if offered == CHECKED_TRIES:
+                return
+        if not offered:
+            raise PlanningError(
+                f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {failure}"
+            )
 
     def _turns(self, candidates: list, begin: np.ndarray) -> tuple:
         """Whole-turn shifts (C, 6) of chains, and whether each chain has one.

@@ -14,7 +14,12 @@ from assembly_assist.cli import plan as plan_cli
 from assembly_assist.io.resources import bundled_path
 from assembly_assist.planner import kinematics
 from assembly_assist.planner.collision import CollisionError
-from assembly_assist.planner.fetch_planner import CARTESIAN_WAYPOINTS, FetchPlanner, PlanningError
+from assembly_assist.planner.fetch_planner import (
+    CARTESIAN_WAYPOINTS,
+    CHECKED_TRIES,
+    FetchPlanner,
+    PlanningError,
+)
 from assembly_assist.planner.workcell import WorkcellError, load_workcell
 
 BUNDLED_TASKS = {
@@ -211,7 +216,7 @@ def carry_height(arm, trajectory):
     return kinematics.forward(arm, trajectory.positions[lift:release])[:, 2, 3].min()
 
 
-def test_a_refusing_check_replans_once_through_a_raised_carry(planner, fresh):
+def test_a_refusing_check_gets_other_chains_then_a_raised_carry(planner, fresh):
     cell = load_workcell()
     arm = planner.arm
     usual = carry_height(arm, planner.plan('short_column', slot=0))
@@ -226,7 +231,10 @@ def test_a_refusing_check_replans_once_through_a_raised_carry(planner, fresh):
 
     planner = FetchPlanner(cell, arm, 'shelf_game', checks=[low_carry])
     trajectory = planner.plan('short_column', slot=0)
-    assert len(calls) == 2
+    # the next fastest chains, those of the next carry waypoint, then the raised ones
+    assert 2 <= len(calls) <= 3 * CHECKED_TRIES
+    assert trajectory is calls[-1]
+    assert all(carry_height(arm, t) < usual + cell.safety.via_raise / 2 for t in calls[:-1])
     assert carry_height(arm, trajectory) > carry_height(arm, calls[0]) + cell.safety.via_raise / 2
 
     def never(trajectory):
@@ -290,7 +298,7 @@ def test_slots_are_taken_in_turn_and_wrap_around(planner, fresh):
 
 
 def test_warm_plans_use_the_cached_slot_solutions(planner, fresh, monkeypatch):
-    built = [key for key in planner.cache if key[3] == 'handover' and key[4] == 0.0]
+    built = [key for key in planner.cache if key[3:] == ('handover', 0.0, 0)]
     assert len(built) == sum(
         len(p.slots) for t in planner.workcell.tasks.values() for p in t.values()
     )
@@ -532,6 +540,15 @@ def test_an_obstacle_in_the_way_is_avoided_by_a_raised_lift_or_named(tmp_path):
     planner = FetchPlanner.from_files(write_yaml(tmp_path, data))
     with pytest.raises(CollisionError, match=r"(j2n6s300_\w+|carried shelf).*shelf_lid"):
         planner.plan('shelf', slot=0)
+
+
+def test_the_long_board_reaches_the_handover_clear_of_the_arm():
+    """Its nearest carry waypoint brings the board's end within the clearance of the upper arm
+    for every chain, also raised: the next carry waypoint's chains clear it."""
+    planner = FetchPlanner.from_files(task='bookcase')
+    trajectory = planner.plan('long_board', slot=0)
+    planner.checks[0](trajectory)  # the collision check accepts it
+    assert ('bookcase', 'long_board', 'long_board_1', 'handover', 0.0, 1) in planner.cache
 
 
 def test_the_obstacles_of_a_task_are_those_of_its_cell():
