@@ -10,6 +10,8 @@ from tqdm import tqdm
 
 from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import kinematics
+from assembly_assist.planner.collision import CollisionChecker
+from assembly_assist.planner.errors import PlanningError
 from assembly_assist.planner.fetch_planner import HANDOVER, FetchPlanner, FetchTrajectory
 from assembly_assist.planner.kinematics import IKError, IKSettings
 from assembly_assist.planner.workcell import load_workcell
@@ -34,10 +36,11 @@ def run(args=None) -> int:
     print(f'URDF chain load (incl. torch import): {time.perf_counter() - started:.2f} s')
     for task in cell.tasks:
         started = time.perf_counter()
-        planner = FetchPlanner(cell, arm, task)
+        planner = FetchPlanner(cell, arm, task, (CollisionChecker(arm, cell, task),))
         print(
             f'\nplanner build for {task} (candidates of every slot of the workcell to the '
-            f'handover): {time.perf_counter() - started:.2f} s'
+            f'handover; every plan below includes the collision check): '
+            f'{time.perf_counter() - started:.2f} s'
         )
         print_planning_times(planner)
         print_fetches(planner)
@@ -176,15 +179,19 @@ def print_random_starts(planner: FetchPlanner) -> None:
         if not kinematics.near_singular(q, margin)
     ][:RANDOM_STARTS]
     part = next(iter(planner.parts))
-    durations, times = [], []
+    durations, times, refused = [], [], 0
     for start in starts:
         begun = time.perf_counter()
-        durations.append(planner.plan(part, start, slot=0).duration)
+        try:
+            durations.append(planner.plan(part, start, slot=0).duration)
+        except PlanningError:
+            refused += 1  # a random start may itself touch the table or the rack
+            continue
         times.append(1e3 * (time.perf_counter() - begun))
     print(
-        f'task {planner.task}: {part} from {len(starts)} random starts: duration '
-        f'{min(durations):.2f}..{max(durations):.2f} s (median {np.median(durations):.2f}), '
-        f'planning {np.median(times):.1f} ms median'
+        f'task {planner.task}: {part} from {len(starts)} random starts ({refused} refused by '
+        f'a check): duration {min(durations):.2f}..{max(durations):.2f} s (median '
+        f'{np.median(durations):.2f}), planning {np.median(times):.1f} ms median'
     )
 
 
