@@ -10,6 +10,8 @@ from tqdm import tqdm
 
 from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import kinematics
+from assembly_assist.planner.collision import CollisionChecker
+from assembly_assist.planner.errors import PlanningError
 from assembly_assist.planner.fetch_planner import HANDOVER, FetchPlanner, FetchTrajectory
 from assembly_assist.planner.kinematics import IKError, IKSettings
 from assembly_assist.planner.workcell import load_workcell
@@ -34,13 +36,15 @@ def run(args=None) -> int:
     print(f'URDF chain load (incl. torch import): {time.perf_counter() - started:.2f} s')
     for task in cell.tasks:
         started = time.perf_counter()
-        planner = FetchPlanner(cell, arm, task)
+        planner = FetchPlanner(cell, arm, task, (CollisionChecker(arm, cell, task),))
         print(
             f'\nplanner build for {task} (candidates of every slot of the workcell to the '
-            f'handover): {time.perf_counter() - started:.2f} s'
+            f'handover; every plan below includes the collision check): '
+            f'{time.perf_counter() - started:.2f} s'
         )
         print_planning_times(planner)
         print_fetches(planner)
+        print_breakdown(planner)
         print_random_starts(planner)
     print_ik(arm, planner.restarts)
     return 0
@@ -132,6 +136,39 @@ def print_fetches(planner: FetchPlanner) -> None:
     )
 
 
+#: Pieces of a fetch between consecutive waypoints (the dwells at the grasp and the release
+#: count with the piece after them).
+PIECES = ('to pre_grasp', 'approach', 'lift', 'carry', 'place', 'retreat')
+
+
+def breakdown(trajectory: FetchTrajectory, velocity: np.ndarray) -> list:
+    """(duration, bound) (s) of each of PIECES: the bound is its slowest joint at full speed."""
+    marks = [0] + [w.index for w in trajectory.waypoints]
+    found = []
+    for first, last in zip(marks[:-1], marks[1:]):
+        travel = np.abs(np.diff(trajectory.positions[first : last + 1], axis=0)).sum(axis=0)
+        found.append(((last - first) * trajectory.sample_period, float(np.max(travel / velocity))))
+    return found
+
+
+def print_breakdown(planner: FetchPlanner) -> None:
+    """Where the time goes: each piece of the first slot's fetches from home, against its bound."""
+    print(
+        f'task {planner.task}: pieces of the fetches from home (slot 0), duration / bound (s); '
+        'lift and retreat include the dwell before them'
+    )
+    print(f'  {"part":<14}{"to":<10}' + ''.join(f'{name:>14}' for name in PIECES))
+    destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]
+    for part in planner.parts:
+        for destination in destinations:
+            trajectory = planner.plan(part, slot=0, destination=destination)
+            pieces = breakdown(trajectory, planner.limits.velocity)
+            print(
+                f'  {part:<14}{destination:<10}'
+                + ''.join(f'{f"{d:.2f} / {b:.2f}":>14}' for d, b in pieces)
+            )
+
+
 def print_random_starts(planner: FetchPlanner) -> None:
     """Fetch durations from random start configurations (the chain chosen from each)."""
     rng = np.random.default_rng(2)
@@ -142,15 +179,19 @@ def print_random_starts(planner: FetchPlanner) -> None:
         if not kinematics.near_singular(q, margin)
     ][:RANDOM_STARTS]
     part = next(iter(planner.parts))
-    durations, times = [], []
+    durations, times, refused = [], [], 0
     for start in starts:
         begun = time.perf_counter()
-        durations.append(planner.plan(part, start, slot=0).duration)
+        try:
+            durations.append(planner.plan(part, start, slot=0).duration)
+        except PlanningError:
+            refused += 1  # a random start may itself touch the table or the rack
+            continue
         times.append(1e3 * (time.perf_counter() - begun))
     print(
-        f'task {planner.task}: {part} from {len(starts)} random starts: duration '
-        f'{min(durations):.2f}..{max(durations):.2f} s (median {np.median(durations):.2f}), '
-        f'planning {np.median(times):.1f} ms median'
+        f'task {planner.task}: {part} from {len(starts)} random starts ({refused} refused by '
+        f'a check): duration {min(durations):.2f}..{max(durations):.2f} s (median '
+        f'{np.median(durations):.2f}), planning {np.median(times):.1f} ms median'
     )
 
 

@@ -19,11 +19,15 @@ Motion pieces, each blended into the next without stopping except at the rests:
   lift line's end and the place line's start at their blend speeds (q' v and q'' v^2, v half
   each line's speed limit at that end), so lift and carry are passed moving. It is kept only
   if the tool stays within max_tilt of pointing down at 25 samples (every sample in
-  `validate`) and slowed until the tool and the part move slowly in any person zone.
+  `validate`) and slowed where the tool or the part would move too fast in a person zone:
+  along its own joint curve on that stretch only (`trajectory.slowed_segment`), else, if
+  that breaks a joint limit, re-planned with softer limits or slower as a whole.
 The carry waypoint is the nearest point, along the configured approach direction or a few
 around it, where the carried part (its corners' cylinder about the tool axis) is outside
-every person zone (safety.person_zone around the handover and every tray slot): in a zone
-the lines are capped so that no corner of the part moves faster than its max_speed, at a
+every person zone (safety.person_zone around the handover and every tray slot); for a tray
+slot the candidates of the PLACE_LINES nearest such points (in different directions) are
+kept (a tray's shortest place line often passes near a wrist singularity). In a zone the
+lines are capped so that no corner of the part moves faster than its max_speed, at a
 constant orientation. Every result is validated sample by sample: the joint limits
 (`check_limits`; a sampled approach or retreat that breaks one is re-timed slower, a
 candidate whose lift, carry or place does is dropped for the next), and by forward
@@ -42,7 +46,7 @@ Plain Python: no ROS imports here.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,6 +68,8 @@ from assembly_assist.planner.trajectory import (
     sample_profile,
     sample_segment,
     segment,
+    slowed_segment,
+    smoothstep,
     time_path,
 )
 from assembly_assist.planner.workcell import PartType, Slot, Workcell, WorkcellError, load_workcell
@@ -89,8 +95,14 @@ MAX_PAIRS = 12
 ZONE_MARGIN = 0.02
 #: Longest place line (m) searched for a carry waypoint outside the person zones.
 MAX_APPROACH = 1.0
+#: Carry waypoints (place lines) with candidates kept per slot and tray slot, shortest first:
+#: the shortest line is not always the fastest (one near a wrist singularity is slow); at
+#: the handover a second line gained nothing and doubled the cold planning time.
+PLACE_LINES = 2
 #: Fastest estimated candidates tried in turn until one samples within the limits.
 ASSEMBLY_TRIES = 8
+#: Validated candidates offered to the checks (collisions) in turn, fastest first.
+CHECKED_TRIES = 4
 #: Samples of a candidate's carry segment checked for tilt while choosing (validate: all).
 TILT_SAMPLES = 25
 #: Distinct IK branches kept per grasp rotation (configurations 0.1 rad apart, turns aside).
@@ -100,6 +112,11 @@ SPEED_MARGIN = 0.95
 #: Times a free segment is slowed down (by trajectory.SLOWER each) to keep the person's speed.
 SLOWDOWNS = 12
 SLOWER = 0.8
+#: Ramps (s) into and out of a carry's slow stretch near the person, shortest first.
+RAMPS = (0.4, 0.8, 1.6)
+#: Shares of the acceleration and jerk limits of a carry re-planned to leave its slowed
+#: stretch headroom (the ramps add q' dr/dtau r and more to the joints' accelerations).
+SOFTER = (0.8, 0.6)
 
 
 Check = Callable[['FetchTrajectory'], None]
@@ -129,7 +146,8 @@ class Candidate:
 
     paths: approach, lift, place and retreat lines (JointPath); pieces: their (end, speed
     cap) lists; blends: the tool speeds (m/s) leaving the lift and entering the place line;
-    carry: the ruckig joint segment between them; poses: the tool pose of each Cartesian
+    carry: the sampled joint segment between them (positions, velocities, accelerations
+    at t = period, ..., its end); poses: the tool pose of each Cartesian
     waypoint; durations: the fixed part's duration (s) per approach entry speed (0: the free
     segment stops at the pre-grasp); low, high: each joint's extremes over the chain.
     """
@@ -172,8 +190,9 @@ class FetchPlanner:
     the slot if none passes). `next_slot[part]` is the index of the slot the next
     fetch of that part takes (in turn, wrapping around). checks: callables run on every
     validated fetch (for example collision checks); one raising PlanningError makes the
-    planner try once more with the lift waypoint (the start of the carry) raised by
-    safety.via_raise, then fail with the first error if a check refuses that too.
+    planner check the next fastest validated candidate (up to CHECKED_TRIES), then try once
+    more with the lift waypoint (the start of the carry) raised by safety.via_raise, then
+    fail with the first error if a check refuses those too.
     """
 
     def __init__(
@@ -247,13 +266,23 @@ class FetchPlanner:
     # -- candidates (cached per slot and destination) -------------------------------------
 
     def candidates(
-        self, task: str, part: PartType, slot: Slot, destination: str, raise_by: float = 0.0
+        self,
+        task: str,
+        part: PartType,
+        slot: Slot,
+        destination: str,
+        raise_by: float = 0.0,
+        skip: int = 0,
     ) -> list:
-        """The cached candidates of a slot and destination (carry raised by raise_by, m)."""
-        key = (task, part.name, slot.name, destination, raise_by)
+        """The cached candidates of a slot and destination.
+
+        raise_by: the carry raised by this (m); skip: the nearest carry waypoints with
+        candidates left out (the next ones taken instead).
+        """
+        key = (task, part.name, slot.name, destination, raise_by, skip)
         if key not in self.cache:
             self.cache[key] = self._solve_candidates(
-                task, part, slot, self.destinations[destination], raise_by
+                task, part, slot, self.destinations[destination], raise_by, skip
             )
         return self.cache[key]
 
@@ -312,7 +341,13 @@ class FetchPlanner:
         return np.array(joints).reshape(-1, 6), np.array(index, dtype=int)
 
     def _solve_candidates(
-        self, task: str, part: PartType, slot: Slot, destination: Destination, raise_by: float
+        self,
+        task: str,
+        part: PartType,
+        slot: Slot,
+        destination: Destination,
+        raise_by: float,
+        skip: int = 0,
     ) -> list:
         """Pair every grasp branch with every release branch of the same tool rotation.
 
@@ -362,6 +397,7 @@ class FetchPlanner:
             self.arm, retreat_targets, release_joints, settings, MAX_KNOT_STEP
         )
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
+        kept, served = [], 0
         for offset in self._outside_zones(point, hull, destination.approach):
             carry_points = translated(releases, offset)
             s_place, place_targets = line_poses(carry_points, releases)
@@ -403,8 +439,13 @@ class FetchPlanner:
                     found.append(candidate)
                 if len(found) == MAX_PAIRS:
                     break
-            if found:
-                return found
+            served += bool(found)
+            if served > skip:
+                kept += found
+            if served == skip + (PLACE_LINES if destination.base else 1):
+                break
+        if kept:
+            return kept
         raise PlanningError(
             f"slot '{slot.name}' of part '{part.name}' to {destination.name}: no IK branch "
             'and rotation follows the whole chain (pre_grasp to retreat) within joint '
@@ -461,12 +502,11 @@ class FetchPlanner:
         distance = np.linalg.norm(points[..., None, :] - self.zones, axis=-1)
         return bool(distance.min() >= self.workcell.safety.person_radius + ZONE_MARGIN)
 
-    def _slow_near_person(self, carry, corners: np.ndarray) -> bool:
-        """Whether a carry segment moves the tool and the part slowly near the person.
+    def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
+        """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
 
         At every sample, the tool point and the part's corners (8, 3, tool frame).
         """
-        positions = sample_segment(carry, self.workcell.sample_period)[0]
         tools = kinematics.forward(self.arm, positions)
         points = np.concatenate(
             [
@@ -476,11 +516,35 @@ class FetchPlanner:
             ],
             axis=1,
         )
-        speeds = self._zone_speeds(points)
-        return bool(
-            speeds.max(initial=0.0) <= SPEED_MARGIN * self.workcell.safety.person_max_speed
-        )
+        return self._zone_speeds(points)
 
+    def _carry_samples(self, carry, start: np.ndarray, corners: np.ndarray):
+        """The sampled carry, slowed only near the person, or None.
+
+        Where the tool or the part would move faster than SPEED_MARGIN times the person's
+        max_speed in a zone, the carry runs slower along the same joint curve
+        (`slowed_segment`, ramps of RAMPS tried in turn) and must then keep every joint
+        limit and the speed; else the whole segment is slowed (`scaled`, SLOWER each time).
+        """
+        period = self.workcell.sample_period
+        limit = SPEED_MARGIN * self.workcell.safety.person_max_speed
+        samples = sample_segment(carry, period)
+        speeds = self._carried_speeds(np.vstack([start[None], samples[0]]), corners)
+        fast = np.flatnonzero(speeds > limit)
+        if not len(fast):
+            return samples
+        window = (fast[0] * period, (fast[-1] + 1) * period)
+        for ramp in RAMPS:
+            try:
+                slowed = slowed_segment(carry, window, limit / speeds.max(), ramp, period)
+            except TrajectoryError:
+                break
+            steps = self._carried_speeds(np.vstack([start[None], slowed[0]]), corners)
+            if steps.max(initial=0.0) <= limit and within_joint_limits(
+                slowed, self.limits, period
+            ):
+                return slowed
+        return None
     def _line(self, s, joints, poses, corners, speed) -> tuple:
         """A Cartesian line as (JointPath, pieces), the pieces capped near the person."""
         return JointPath.through(s, joints), self._pieces(s, poses, corners, speed, ())
@@ -530,11 +594,18 @@ class FetchPlanner:
         tools = kinematics.forward(self.arm, coarse)
         if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
             return None
-        limits = self.limits
-        for k in range(SLOWDOWNS):
-            if self._slow_near_person(carry, place[3]):
+        softer = Limits(
+            lower=self.limits.lower,
+            upper=self.limits.upper,
+            velocity=self.limits.velocity,
+            acceleration=self.limits.acceleration * SOFTER[0],
+            jerk=self.limits.jerk * SOFTER[1],
+        )
+        tried = [softer] + [scaled(self.limits, SLOWER ** (k + 1)) for k in range(SLOWDOWNS)]
+        for limits in tried:
+            sampled = self._carry_samples(carry, q_lift, place[3])
+            if sampled is not None:
                 break
-            limits = scaled(self.limits, SLOWER ** (k + 1))
             try:
                 carry = segment(
                     q_lift,
@@ -550,7 +621,8 @@ class FetchPlanner:
                 return None  # the blends are too fast for a carry this slow
         else:
             return None
-        rest = sum(t.duration for t in timed) + carry.duration + dwell
+        sampled[0][-1] = place_path.joints[0]
+        rest = sum(t.duration for t in timed) + len(sampled[0]) * period + dwell
         approach_path, approach_pieces = approach
         durations = {}
         for entry in {0.0, self._entry_speed(approach_path, approach_pieces)}:
@@ -569,7 +641,7 @@ class FetchPlanner:
             paths=(approach_path, lift_path, place_path, retreat_line[0]),
             pieces=(approach_pieces, lift_pieces, place_pieces, retreat_line[1]),
             blends=(leave, enter),
-            carry=carry,
+            carry=sampled,
             poses=poses,
             durations=durations,
             low=chain.min(axis=0),
@@ -641,7 +713,8 @@ class FetchPlanner:
         slot: index into the part's slots; None takes the next one in turn and advances it.
         destination: 'handover' or a tray slot name. The trajectory ends at rest at the
         retreat. Raises PlanningError, and returns nothing, when the fetch cannot be planned
-        or a check refuses it (after one more try with the lift raised by safety.via_raise).
+        or a check refuses it (after the candidates of the next carry waypoint, and once more
+        with the lift raised by safety.via_raise).
         """
         spec = self._part_type(part)
         begin = self._start_state(start)
@@ -650,35 +723,64 @@ class FetchPlanner:
             raise PlanningError(
                 f"unknown destination '{destination}' (valid: {', '.join(self.destinations)})"
             )
-        trajectory = self._checked(spec, spec.slots[index], destination, begin, 0.0)
+        trajectory = None
+        for raise_by, skip in ((0.0, 0), (0.0, 1), (self.workcell.safety.via_raise, 0)):
+            try:
+                found = self._checked(
+                    spec, spec.slots[index], destination, begin, raise_by, skip
+                )
+            except PlanningError as exc:
+                if not skip:
+                    raise
+                found = exc  # there is no further carry waypoint, or none of its chains fits
+            if not isinstance(found, PlanningError):
+                trajectory = found
+                break
+            trajectory = trajectory or found
         if isinstance(trajectory, PlanningError):
-            raised = self._checked(
-                spec, spec.slots[index], destination, begin, self.workcell.safety.via_raise
-            )
-            if isinstance(raised, PlanningError):
-                raise trajectory
-            trajectory = raised
+            raise trajectory
         if slot is None:
             self.next_slot[part] = (index + 1) % len(spec.slots)
         return trajectory
 
     def _checked(
-        self, spec: PartType, slot: Slot, destination: str, begin: np.ndarray, raise_by: float
+        self,
+        spec: PartType,
+        slot: Slot,
+        destination: str,
+        begin: np.ndarray,
+        raise_by: float,
+        skip: int = 0,
     ):
-        """The validated fetch, or the PlanningError of the first check that refuses it."""
-        trajectory = self._plan(spec, slot, destination, begin, raise_by)
-        for check in self.checks:
+        """The fastest validated fetch every check accepts, or the first check's PlanningError.
+
+        Up to CHECKED_TRIES validated candidates are checked in turn, fastest first.
+        """
+        refused = None
+        for trajectory in self._plan(spec, slot, destination, begin, raise_by, skip):
             try:
-                check(trajectory)
+                for check in self.checks:
+                    check(trajectory)
             except PlanningError as exc:
-                return exc
-        return trajectory
+                refused = refused or exc
+                continue
+            return trajectory
+        return refused
 
     def _plan(
-        self, spec: PartType, slot: Slot, destination: str, begin: np.ndarray, raise_by: float
-    ) -> FetchTrajectory:
-        """The fastest candidate from begin, assembled into one trajectory."""
-        candidates = self.candidates(self.task, spec, slot, destination, raise_by)
+        self,
+        spec: PartType,
+        slot: Slot,
+        destination: str,
+        begin: np.ndarray,
+        raise_by: float,
+        skip: int = 0,
+    ) -> Iterator[FetchTrajectory]:
+        """Validated trajectories of the fastest candidates from begin, fastest first.
+
+        Raises PlanningError when none validates.
+        """
+        candidates = self.candidates(self.task, spec, slot, destination, raise_by, skip)
         shifts, valid = self._turns(candidates, begin)
         pre = np.array([c.paths[0].joints[0] for c in candidates]) + shifts
         bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=1)
@@ -708,18 +810,24 @@ class FetchPlanner:
             )
         timed.sort(key=lambda option: option[:2])
         failure = 'no candidate chain can be reached from the start within the joint limits'
+        offered = 0
         for _, _, candidate, shift, entry, free in timed[:ASSEMBLY_TRIES]:
             try:
                 trajectory = self._assemble(
                     spec, slot, destination, begin, candidate, shift, entry, free
                 )
                 self.validate(trajectory)
-                return trajectory
             except (TrajectoryError, PlanningError) as exc:
                 failure = str(exc)  # its samples break a limit or a rule: the next fastest
-        raise PlanningError(
-            f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {failure}"
-        )
+                continue
+            yield trajectory
+            offered += 1
+            if offered == CHECKED_TRIES:
+                return
+        if not offered:
+            raise PlanningError(
+                f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {failure}"
+            )
 
     def _turns(self, candidates: list, begin: np.ndarray) -> tuple:
         """Whole-turn shifts (C, 6) of chains, and whether each chain has one.
@@ -779,9 +887,7 @@ class FetchPlanner:
                     raise TrajectoryError('a Cartesian line cannot be timed within the limits')
                 sampled.append(samples)
                 if i == 1:
-                    carry = sample_segment(candidate.carry, period)
-                    carry[0][-1] = candidate.paths[2].joints[0]
-                    sampled.append(carry)
+                    sampled.append(candidate.carry)
             candidate.samples[entry] = tuple(sampled)
         return candidate.samples[entry]
 
@@ -1138,12 +1244,6 @@ def release_turns(difference: float) -> np.ndarray:
     return np.array([t for t in (base - math.pi, base, base + math.pi) if abs(t) <= math.pi])
 
 
-def smoothstep(x: np.ndarray) -> tuple:
-    """Quintic 0..1 ramp with zero first and second derivatives at both ends, and its slope."""
-    x = np.clip(x, 0.0, 1.0)
-    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2), 30.0 * x**2 * (1.0 - x) ** 2
-
-
 def part_corners(part: PartType, slot: Slot, grasps: np.ndarray) -> np.ndarray:
     """Corners (C, 8, 3) of the part's box in the tool frame of each grasp pose (C, 4, 4)."""
     half = part.size / 2.0
@@ -1157,7 +1257,7 @@ def part_corners(part: PartType, slot: Slot, grasps: np.ndarray) -> np.ndarray:
 
 
 def approach_directions(approach: np.ndarray) -> list:
-    """Unit approach directions: the configured one and ones turned from it.
+    """Distinct unit approach directions: the configured one and ones turned from it.
 
     Turned about the vertical by 45 and 90 degrees either way, and raised by 30 and 60.
     """
@@ -1168,9 +1268,11 @@ def approach_directions(approach: np.ndarray) -> list:
     for turn in (0.0, -math.pi / 4, math.pi / 4, -math.pi / 2, math.pi / 2):
         for lift in (0.0, math.pi / 6, math.pi / 3):
             a, e = azimuth + turn, min(elevation + lift, math.pi / 2)
-            found.append(
-                np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+            direction = np.array(
+                [math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)]
             )
+            if min(np.linalg.norm(direction - other) for other in found) > 1e-9:
+                found.append(direction)
     return found
 
 
