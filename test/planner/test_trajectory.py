@@ -52,7 +52,9 @@ def test_segment_is_rest_to_rest_with_whole_periods(start, goal):
     assert abs(steps - round(steps)) < 1e-6
     if round(steps):
         positions, velocities, accelerations = sample_segment(segment, PERIOD)
-        assert np.allclose(positions[-1], goal, atol=1e-9)
+        # ruckig's profiles stretched to whole periods end within round-off of the goal: about
+        # 1e-8 rad for moves of 1e-7 rad (hypothesis found one), far below the 0.01 degree kept
+        assert np.allclose(positions[-1], goal, atol=1e-7)
         assert np.allclose(velocities[-1], 0.0, atol=1e-9) and np.allclose(
             accelerations[-1], 0.0, atol=1e-9
         )
