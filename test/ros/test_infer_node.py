@@ -124,13 +124,18 @@ def test_flood_keeps_the_node_up_bounded_and_its_bag_right(start_node, probe, mo
     for index in range(10000):
         probe.publish(*junk[index % len(junk)])
     assert settle(probe), 'the node was still busy a minute after the flood'
+    # A loss shows as a gap in the publisher's sequence numbers, so one lost at the very end of
+    # a topic's burst is counted when that publisher's next message arrives: send one on each.
+    probe.publish('primary_action_topic', 'bogus')
+    probe.publish('secondary_action_topic', 'y' * 1000)
+    assert settle(probe), 'the node was still busy after the last two messages'
     assert node.proc.poll() is None
     assert node.rss_kb() - rss_before < 30_000, 'memory grew under the flood'
     last = {k: int(v) for k, v in probe.statuses[-1].items() if k.startswith('rejected_')}
     # Every message of the flood is rejected or counted lost: nothing is dropped silently.
     lost = int(probe.statuses[-1]['lost'])
     assert sum(last.values()) == int(probe.statuses[-1]['rejected'])
-    assert sum(last.values()) + lost == 10000, (last, lost)
+    assert sum(last.values()) + lost == 10000 + 2, (last, lost)
     assert all(last[f'rejected_{r}'] > 0 for r in ('repeated', 'undeclared', 'malformed',
                                                     'wrong_topic')), last
     send(probe, task, ['cr'])
