@@ -12,6 +12,7 @@ import unicodedata
 NOOP = 'NOOP'
 STEP_SEPARATOR = ','
 STEPS_SEPARATOR = ';'  # between the steps of /assembly/predicted_steps
+HANDOVER = 'handover'  # the destination of a fetch to the person's hand (else a tray slot)
 
 # The prediction methods of `assembly_assist evaluate` and `predict` (method/predictors.py).
 METHODS = ('two-stage', 'event', 'one-stage', 'most-frequent', 'markov')

@@ -38,7 +38,7 @@ from collections import Counter
 from dataclasses import dataclass, replace
 from typing import NamedTuple
 
-HANDOVER = 'handover'
+from assembly_assist.interfaces import HANDOVER
 
 
 class SchedulerError(ValueError):

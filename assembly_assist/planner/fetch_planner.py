@@ -47,10 +47,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from assembly_assist.interfaces import HANDOVER
 from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import kinematics
 from assembly_assist.planner.collision import CollisionChecker
@@ -75,7 +76,6 @@ from assembly_assist.planner.trajectory import (
 from assembly_assist.planner.workcell import PartType, Slot, Workcell, WorkcellError, load_workcell
 
 CARTESIAN_WAYPOINTS = ('pre_grasp', 'grasp', 'lift', 'carry', 'release', 'retreat')
-HANDOVER = 'handover'
 #: A validated trajectory puts the tool within these of every Cartesian waypoint (m, rad).
 POSITION_TOLERANCE = 1e-3
 ROTATION_TOLERANCE = math.radians(1.0)
@@ -571,22 +571,27 @@ class FetchPlanner:
             return None
         leave = self._entry_speed(lift_path, lift_pieces, at_end=True)
         enter = self._entry_speed(place_path, place_pieces)
-        try:
-            timed = [
-                time_path(lift_path, list(lift_pieces), self.limits, period, end_speed=leave),
-                time_path(place_path, list(place_pieces), self.limits, period, enter),
-                time_path(*retreat_line[:1], list(retreat_line[1]), self.limits, period),
-            ]
-            carry = segment(
+
+        def blended_carry(limits):
+            """The carry within limits, leaving the lift and entering the place at speed."""
+            return segment(
                 q_lift,
                 place_path.joints[0],
-                self.limits,
+                limits,
                 period,
                 target_velocity=place_path.spline(0.0, 1) * enter,
                 target_acceleration=place_path.spline(0.0, 2) * enter**2,
                 current_velocity=lift_path.spline(lift_path.length, 1) * leave,
                 current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
             )
+
+        try:
+            timed = [
+                time_path(lift_path, list(lift_pieces), self.limits, period, end_speed=leave),
+                time_path(place_path, list(place_pieces), self.limits, period, enter),
+                time_path(*retreat_line[:1], list(retreat_line[1]), self.limits, period),
+            ]
+            carry = blended_carry(self.limits)
         except TrajectoryError:
             return None
         times = np.linspace(0.0, carry.duration, TILT_SAMPLES)
@@ -594,10 +599,8 @@ class FetchPlanner:
         tools = kinematics.forward(self.arm, coarse)
         if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
             return None
-        softer = Limits(
-            lower=self.limits.lower,
-            upper=self.limits.upper,
-            velocity=self.limits.velocity,
+        softer = replace(
+            self.limits,
             acceleration=self.limits.acceleration * SOFTER[0],
             jerk=self.limits.jerk * SOFTER[1],
         )
@@ -607,16 +610,7 @@ class FetchPlanner:
             if sampled is not None:
                 break
             try:
-                carry = segment(
-                    q_lift,
-                    place_path.joints[0],
-                    limits,
-                    period,
-                    target_velocity=place_path.spline(0.0, 1) * enter,
-                    target_acceleration=place_path.spline(0.0, 2) * enter**2,
-                    current_velocity=lift_path.spline(lift_path.length, 1) * leave,
-                    current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
-                )
+                carry = blended_carry(limits)
             except TrajectoryError:
                 return None  # the blends are too fast for a carry this slow
         else:
