@@ -11,7 +11,11 @@
 # A part's size is its bounding box as it stands in a slot (x along the slot's yaw, y across, z up
 # from the slot position), for the collision checks and the tilt and speed limits of the part.
 
-home: [4.8047, 2.9248, 1.0020, 4.2032, 1.4458, 1.3233]   # Kinova's home; tool at (0.213, -0.257, 0.507)
+# Where the arm waits (and returns after the node's home_after): a standby pose above the storage,
+# tool pointing down at (0.20, -0.40, 0.30), so a fetch from it starts with the hand already turned
+# for a top-down grasp. From Kinova's own home ([4.8047, 2.9248, 1.0020, 4.2032, 1.4458, 1.3233],
+# tool horizontal) the move to the first pre-grasp took about 2 s longer (joint 4 turns 1.9 rad).
+home: [4.1174, 3.6072, 1.6410, 5.8883, 1.3895, 1.6282]
 
 limits:
   # Per joint, derived from the Gen2 hardware (../shared/KINOVA_GEN2.md): velocity 0.9 of the
@@ -50,8 +54,8 @@ handover:                     # tool pose where the person takes the part
   approach: [-0.20, -0.10, 0.05]  # carry waypoint = handover + approach (base frame): the planner
                                 # lengthens it (or turns it, see fetch_planner) to the nearest
                                 # point where the part is outside every person zone
-  retreat: [-0.27, 0.0, 0.16]   # retreat waypoint = handover + retreat: back and up, outside the
-                                # person's zone, where the next fetch (or the way home) starts
+  retreat: [-0.15, 0.0, 0.12]   # retreat waypoint = handover + retreat: back and up, just out of
+                                # the person's zone, where the next fetch (or the way home) starts
   dwell: 1.0                    # s at rest at the handover (the fingers open meanwhile)
 
 tray:                         # staging tray: parts placed ahead of need, within the person's reach
@@ -59,16 +63,20 @@ tray:                         # staging tray: parts placed ahead of need, within
   # the slot position, the slot's yaw); requested fetches still go to the handover.
   approach: [-0.15, 0.0, 0.15]  # carry waypoint = release + approach: put down from above and
                                 # behind, lengthened until the part is outside the person's zone
-  retreat: [-0.27, 0.0, 0.16]   # retreat waypoint = release + retreat: out of the person's zone
+  retreat: [-0.15, 0.0, 0.12]   # retreat waypoint = release + retreat: out of the person's zone
   slots:
-    - {name: tray_1, position: [0.50, 0.02, 0.02], yaw_deg: 90}
-    - {name: tray_2, position: [0.50, 0.18, 0.02], yaw_deg: 90}
-    - {name: tray_3, position: [0.50, 0.34, 0.02], yaw_deg: 90}
+    - {name: tray_1, position: [0.47, 0.02, 0.02], yaw_deg: 90}
+    - {name: tray_2, position: [0.47, 0.18, 0.02], yaw_deg: 90}
+    - {name: tray_3, position: [0.47, 0.34, 0.02], yaw_deg: 90}
 
 safety:
   person_zone:                # inside this radius of the handover or a tray slot the tool and the
-    radius: 0.30              # carried part's far end move no faster than max_speed (m, m/s), in the
-    max_speed: 0.25           # spirit of ISO/TS 15066 speed and separation monitoring
+    radius: 0.20              # carried part's far end move no faster than max_speed (m, m/s), in the
+    max_speed: 0.25           # spirit of ISO/TS 15066 speed and separation monitoring. The radius is
+                              # a hand's length (95th-percentile adult hand about 0.20 m) around where
+                              # the person takes the part; at 0.30 m the lines into and out of the zones
+                              # made fetches about 2 s slower (the zones of the handover and the tray
+                              # merge, so the part had to be carried far around them)
   max_tilt_deg: 20            # the carried part stays within this of upright
   clearance: 0.01             # m kept between the arm (or the carried part) and every obstacle
   via_raise: 0.05             # m: a fetch a check refuses is tried once more, lifted this higher
@@ -76,7 +84,7 @@ safety:
                               # only in the cell of these tasks (the column rack of the shelf game)
     - {name: table, centre: [0.30, -0.10, -0.02], size: [1.10, 1.30, 0.04]}
     - {name: storage_rack, centre: [0.10, -0.50, 0.03], size: [0.40, 0.10, 0.06], tasks: [shelf_game]}
-    - {name: tray, centre: [0.50, 0.18, 0.01], size: [0.30, 0.50, 0.02]}
+    - {name: tray, centre: [0.47, 0.18, 0.01], size: [0.30, 0.50, 0.02]}
     - {name: person, centre: [1.05, 0.00, 0.30], size: [0.40, 1.00, 1.60]}
 
 default_task: shelf_game

@@ -183,8 +183,8 @@ def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planne
             continue
         try:
             trajectory = planner.plan('long_column', start, slot=0)
-        except CollisionError as error:  # a random start inside the table or the rack
-            assert error.time == 0.0
+        except CollisionError as error:  # a random start in or next to the arm, table or rack
+            assert error.time < trajectory_start_bound(planner, start)  # the free segment
             continue
         checked += 1
         candidates = planner.candidates(planner.task, spec, spec.slots[0], 'handover')
@@ -201,6 +201,15 @@ def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planne
         assert trajectory.duration >= min(totals) - 1e-6
         assert trajectory.duration <= min(totals) * 1.5
     assert checked >= 2
+
+
+def trajectory_start_bound(planner, start):
+    """Time (s) by which any free segment from start has reached some candidate's pre-grasp."""
+    spec = planner.parts['long_column']
+    candidates = planner.candidates(planner.task, spec, spec.slots[0], 'handover')
+    pre = np.array([c.paths[0].joints[0] for c in candidates])
+    shifted = kinematics.shift_turns(pre, start, planner.arm.lower, planner.arm.upper)
+    return 3.0 * float(np.max(np.abs(shifted - start) / planner.limits.velocity))
 
 
 def test_start_a_turn_away_is_not_unwound(planner, fresh):
