@@ -14,6 +14,7 @@ from assembly_assist.planner.collision import CollisionChecker
 from assembly_assist.planner.errors import PlanningError
 from assembly_assist.planner.fetch_planner import HANDOVER, FetchPlanner, FetchTrajectory
 from assembly_assist.planner.kinematics import IKError, IKSettings
+from assembly_assist.planner.trajectory import Limits, rest_to_rest
 from assembly_assist.planner.workcell import load_workcell
 
 COLD_RUNS = 10
@@ -85,20 +86,53 @@ def plan_times(planner: FetchPlanner, part: str) -> tuple:
 
 
 def lower_bound(trajectory: FetchTrajectory, velocity: np.ndarray) -> float:
-    """Lower bound (s) of a fetch along its own path.
+    """Lower bound (s) of a fetch along its own path (issue 10's).
 
     For each leg between the places where the hand rests (start, grasp, release, end), the
     slowest joint's summed travel over the leg at the velocity limit, plus the time at rest
     (the samples where no joint moves).
     """
+    return sum(max(travel / velocity) for travel in leg_travels(trajectory)) + resting_time(
+        trajectory
+    )
+
+
+def jerk_limited_bound(trajectory: FetchTrajectory, limits: Limits) -> float:
+    """Tighter lower bound (s): each leg's slowest joint from rest to rest within all its limits.
+
+    A joint that travels D in total over a leg between rests needs at least the time-optimal
+    rest-to-rest time over D within its velocity, acceleration and jerk limits (ruckig, one
+    joint): a leg that turns back is two such moves, which, run one after the other without
+    turning, cover D no faster. Plus the time at rest, as in lower_bound.
+    """
+    total = resting_time(trajectory)
+    for travel in leg_travels(trajectory):
+        total += max(
+            rest_to_rest(np.zeros(1), travel[j : j + 1], joint_limits(limits, j), 1e-4).duration
+            for j in range(len(travel))
+        )
+    return total
+
+
+def joint_limits(limits: Limits, joint: int) -> Limits:
+    """The limits of one joint, as a one-joint Limits."""
+    return Limits(
+        *(np.atleast_1d(getattr(limits, name)[joint]) for name in Limits.__dataclass_fields__)
+    )
+
+
+def leg_travels(trajectory: FetchTrajectory) -> list:
+    """Each joint's summed travel (rad) per leg between rests: start, grasp, release, end."""
     rests = [0] + [trajectory.waypoint(n).index for n in ('grasp', 'release')]
     rests.append(len(trajectory.times) - 1)
     steps = np.abs(np.diff(trajectory.positions, axis=0))
-    bound = 0.0
-    for first, last in zip(rests[:-1], rests[1:]):
-        bound += float(np.max(steps[first:last].sum(axis=0) / velocity))
-    resting = np.all(steps == 0.0, axis=1)
-    return bound + float(resting.sum()) * trajectory.sample_period
+    return [steps[first:last].sum(axis=0) for first, last in zip(rests[:-1], rests[1:])]
+
+
+def resting_time(trajectory: FetchTrajectory) -> float:
+    """Time (s) of the samples where no joint moves."""
+    steps = np.abs(np.diff(trajectory.positions, axis=0))
+    return float(np.all(steps == 0.0, axis=1).sum()) * trajectory.sample_period
 
 
 def print_fetches(planner: FetchPlanner) -> None:
@@ -106,33 +140,37 @@ def print_fetches(planner: FetchPlanner) -> None:
     destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]
     print(
         f'task {planner.task}: fetches (s); bound: slowest joint per leg at the velocity '
-        f'limit plus rest; targets: release < {RELEASE_TARGET:.0f} s, ratio <= {RATIO_TARGET}'
+        f'limit plus rest; targets: release < {RELEASE_TARGET:.0f} s, ratio <= {RATIO_TARGET}; '
+        'floor: slowest joint per leg from rest to rest within all its limits, plus rest'
     )
     print(
         f'  {"part":<14}{"slot":<16}{"to":<10}{"from":<8}{"duration":>9}{"release":>9}'
-        f'{"bound":>8}{"ratio":>7}'
+        f'{"bound":>8}{"ratio":>7}{"floor":>8}{"/floor":>7}'
     )
-    ratios, releases = [], []
+    ratios, releases, floors = [], [], []
     for part, spec in planner.parts.items():
         for i, slot in enumerate(spec.slots):
             start, origin = None, 'home'
             for destination in destinations:
                 trajectory = planner.plan(part, start, slot=i, destination=destination)
                 bound = lower_bound(trajectory, planner.limits.velocity)
+                floor = jerk_limited_bound(trajectory, planner.limits)
                 ratios.append(trajectory.duration / bound)
+                floors.append(trajectory.duration / floor)
                 releases.append(trajectory.release_time)
                 print(
                     f'  {part:<14}{slot.name:<16}{destination:<10}{origin:<8}'
                     f'{trajectory.duration:9.2f}{trajectory.release_time:9.2f}'
-                    f'{bound:8.2f}{ratios[-1]:7.2f}'
+                    f'{bound:8.2f}{ratios[-1]:7.2f}{floor:8.2f}{floors[-1]:7.2f}'
                 )
                 start, origin = trajectory.positions[-1], 'chained'
-    releases, ratios = np.array(releases), np.array(ratios)
+    releases, ratios, floors = np.array(releases), np.array(ratios), np.array(floors)
     print(
         f'  all {len(ratios)} fetches: release {releases.min():.2f}..{releases.max():.2f} s '
         f'(median {np.median(releases):.2f}; {np.mean(releases < RELEASE_TARGET):.0%} under '
         f'{RELEASE_TARGET:.0f} s), ratio {ratios.min():.2f}..{ratios.max():.2f} (median '
-        f'{np.median(ratios):.2f}; {np.mean(ratios <= RATIO_TARGET):.0%} within {RATIO_TARGET})'
+        f'{np.median(ratios):.2f}; {np.mean(ratios <= RATIO_TARGET):.0%} within {RATIO_TARGET}), '
+        f'to the floor {floors.min():.2f}..{floors.max():.2f} (median {np.median(floors):.2f})'
     )
 
 
