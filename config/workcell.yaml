@@ -54,8 +54,9 @@ handover:                     # tool pose where the person takes the part
   approach: [-0.20, -0.10, 0.05]  # carry waypoint = handover + approach (base frame): the planner
                                 # lengthens it (or turns it, see fetch_planner) to the nearest
                                 # point where the part is outside every person zone
-  retreat: [-0.15, 0.0, 0.12]   # retreat waypoint = handover + retreat: back and up, just out of
-                                # the person's zone, where the next fetch (or the way home) starts
+  retreat: [-0.12, -0.12, 0.10]  # retreat waypoint = handover + retreat: back, up and towards the
+                                # storage, just out of the person's zone, where the next fetch (or the
+                                # way home) starts (straight back made chained fetches ~1 s slower)
   dwell: 1.0                    # s at rest at the handover (the fingers open meanwhile)
 
 tray:                         # staging tray: parts placed ahead of need, within the person's reach
@@ -63,7 +64,8 @@ tray:                         # staging tray: parts placed ahead of need, within
   # the slot position, the slot's yaw); requested fetches still go to the handover.
   approach: [-0.15, 0.0, 0.15]  # carry waypoint = release + approach: put down from above and
                                 # behind, lengthened until the part is outside the person's zone
-  retreat: [-0.15, 0.0, 0.12]   # retreat waypoint = release + retreat: out of the person's zone
+  retreat: [-0.12, -0.12, 0.10]  # retreat waypoint = release + retreat: out of the person's zone,
+                                # towards the storage, as at the handover
   slots:
     - {name: tray_1, position: [0.47, 0.02, 0.02], yaw_deg: 90}
     - {name: tray_2, position: [0.47, 0.18, 0.02], yaw_deg: 90}

@@ -147,7 +147,7 @@ def print_fetches(planner: FetchPlanner) -> None:
         f'  {"part":<14}{"slot":<16}{"to":<10}{"from":<8}{"duration":>9}{"release":>9}'
         f'{"bound":>8}{"ratio":>7}{"floor":>8}{"/floor":>7}'
     )
-    ratios, releases, floors = [], [], []
+    ratios, releases, floors, gaps = [], [], [], []
     for part, spec in planner.parts.items():
         for i, slot in enumerate(spec.slots):
             start, origin = None, 'home'
@@ -157,6 +157,7 @@ def print_fetches(planner: FetchPlanner) -> None:
                 floor = jerk_limited_bound(trajectory, planner.limits)
                 ratios.append(trajectory.duration / bound)
                 floors.append(trajectory.duration / floor)
+                gaps.append(floor / bound)
                 releases.append(trajectory.release_time)
                 print(
                     f'  {part:<14}{slot.name:<16}{destination:<10}{origin:<8}'
@@ -164,13 +165,17 @@ def print_fetches(planner: FetchPlanner) -> None:
                     f'{bound:8.2f}{ratios[-1]:7.2f}{floor:8.2f}{floors[-1]:7.2f}'
                 )
                 start, origin = trajectory.positions[-1], 'chained'
-    releases, ratios, floors = np.array(releases), np.array(ratios), np.array(floors)
+    releases, ratios, floors, gaps = (np.array(x) for x in (releases, ratios, floors, gaps))
     print(
         f'  all {len(ratios)} fetches: release {releases.min():.2f}..{releases.max():.2f} s '
         f'(median {np.median(releases):.2f}; {np.mean(releases < RELEASE_TARGET):.0%} under '
         f'{RELEASE_TARGET:.0f} s), ratio {ratios.min():.2f}..{ratios.max():.2f} (median '
         f'{np.median(ratios):.2f}; {np.mean(ratios <= RATIO_TARGET):.0%} within {RATIO_TARGET}), '
         f'to the floor {floors.min():.2f}..{floors.max():.2f} (median {np.median(floors):.2f})'
+    )
+    print(
+        f'  floor / bound {gaps.min():.2f}..{gaps.max():.2f}: along its own path, no timing '
+        f'brings {np.mean(gaps > RATIO_TARGET):.0%} of the fetches within {RATIO_TARGET} of it'
     )
 
 
