@@ -336,6 +336,13 @@ class CollisionChecker:
         """Raise CollisionError if the fetch comes within the clearance of anything."""
         self.check(trajectory)
 
+    def check_range(self, trajectory: Trajectory, first: int, last: int) -> None:
+        """Raise CollisionError if samples first..last (inclusive) of the fetch collide.
+
+        The whole check's verdict on those samples alone (the range check of a FetchPlanner).
+        """
+        self.check(trajectory, first, last)
+
     def scene(self, trajectory: Trajectory) -> tuple:
         """Bodies, their FCL objects, and the checked pairs of a fetch.
 
@@ -387,13 +394,36 @@ class CollisionChecker:
         ]
         return bodies, objects, pairs
 
-    def check(self, trajectory: Trajectory) -> CheckStats:
-        """Check a fetch; raise CollisionError, or return what the check did."""
+    def check(self, trajectory: Trajectory, first: int = 0, last: int | None = None) -> CheckStats:
+        """Check samples first..last of a fetch (None: to its end); raise CollisionError.
+
+        Returns what the check did. Every pair's segments are cut to the range, and the
+        checked samples start every STEP samples from first.
+        """
         bodies, objects, pairs = self.scene(trajectory)
         q = np.asarray(trajectory.positions, dtype=np.float64)
-        marks = {w.index for w in trajectory.waypoints}
-        grid = np.array(sorted(set(range(0, len(q), STEP)) | marks | {len(q) - 1}))
-        return self._search(bodies, objects, pairs, q, grid, trajectory.times)
+        last = len(q) - 1 if last is None else last
+        if not 0 <= first <= last < len(q):
+            raise PlanningError(f'samples {first}..{last} are not in the fetch (0..{len(q) - 1})')
+        inside = []
+        for a, b, box, segments in pairs:
+            cut = [
+                (max(lo, first) - first, min(hi, last) - first, keep)
+                for lo, hi, keep in segments
+                if lo <= last and hi >= first
+            ]
+            if cut:
+                inside.append((a, b, box, cut))
+        marks = {w.index - first for w in trajectory.waypoints if first <= w.index <= last}
+        grid = np.array(sorted(set(range(0, last - first + 1, STEP)) | marks | {last - first}))
+        return self._search(
+            bodies,
+            objects,
+            inside,
+            q[first : last + 1],
+            grid,
+            trajectory.times[first : last + 1],
+        )
 
     def _part_body(self, trajectory: Trajectory, at_grasp: np.ndarray) -> _Body:
         """The carried part's box in the tool frame, as it stood in its slot at the grasp."""

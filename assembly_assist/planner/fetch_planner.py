@@ -46,7 +46,7 @@ Plain Python: no ROS imports here.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -161,6 +161,29 @@ class Candidate:
     low: np.ndarray
     high: np.ndarray
     samples: dict = field(default_factory=dict)  # sampled fixed part per entry speed, on use
+    verdicts: dict = field(default_factory=dict)  # fixed part's per (entry speed, range rule)
+
+
+@dataclass(frozen=True)
+class Refusal:
+    """Why a fetch was refused: the error and, for a remembered verdict, how to find it again.
+
+    again: (rule, trajectory, first, last) when the error was found on a fetch from another
+    start (its times differ): ``error()`` runs rule(trajectory, first, last) for the exact one.
+    """
+
+    found: PlanningError
+    again: tuple | None = None
+
+    def error(self) -> PlanningError:
+        """The error, as on this fetch."""
+        if self.again is not None:
+            rule, *arguments = self.again
+            try:
+                rule(*arguments)
+            except PlanningError as exc:
+                return exc
+        return self.found
 
 
 @dataclass(frozen=True)
@@ -192,7 +215,12 @@ class FetchPlanner:
     validated fetch (for example collision checks); one raising PlanningError makes the
     planner check the next fastest validated candidate (up to CHECKED_TRIES), then try once
     more with the lift waypoint (the start of the carry) raised by safety.via_raise, then
-    fail with the first error if a check refuses those too.
+    fail with the first error if a check refuses those too. A check with a method
+    check_range(trajectory, first, last) (inclusive sample indices; CollisionChecker has one)
+    is run on ranges instead: on each plan's free segment, and once per candidate and entry
+    speed on the fixed part, whose verdict is remembered (`_judged`), like validation's own
+    rules by forward kinematics. Such a check must judge a range by its samples alone, the
+    same after whole turns of the joints.
     """
 
     def __init__(
@@ -726,13 +754,13 @@ class FetchPlanner:
             except PlanningError as exc:
                 if not skip:
                     raise
-                found = exc  # there is no further carry waypoint, or none of its chains fits
-            if not isinstance(found, PlanningError):
+                found = Refusal(exc)  # no further carry waypoint, or none of its chains fits
+            if isinstance(found, FetchTrajectory):
                 trajectory = found
                 break
             trajectory = trajectory or found
-        if isinstance(trajectory, PlanningError):
-            raise trajectory
+        if isinstance(trajectory, Refusal):
+            raise trajectory.error()
         if slot is None:
             self.next_slot[part] = (index + 1) % len(spec.slots)
         return trajectory
@@ -746,22 +774,83 @@ class FetchPlanner:
         raise_by: float,
         skip: int = 0,
     ):
-        """The fastest validated fetch every check accepts, or the first check's PlanningError.
+        """The fastest validated fetch every check accepts, or the first check's Refusal.
 
-        Up to CHECKED_TRIES validated candidates are checked in turn, fastest first.
+        The fastest candidates from begin are assembled and validated in turn (up to
+        ASSEMBLY_TRIES), and up to CHECKED_TRIES validated ones are offered to the checks.
+        Raises PlanningError when none validates.
         """
-        refused = None
-        for trajectory in self._plan(spec, slot, destination, begin, raise_by, skip):
+        failure = 'no candidate chain can be reached from the start within the joint limits'
+        refused, offered = None, 0
+        for candidate, shift, entry, free in self._timed(
+            spec, slot, destination, begin, raise_by, skip
+        ):
             try:
-                for check in self.checks:
-                    check(trajectory)
-            except PlanningError as exc:
-                refused = refused or exc
+                trajectory, entry = self._assemble(
+                    spec, slot, destination, begin, candidate, shift, entry, free
+                )
+                self._check_structure(trajectory)
+            except (TrajectoryError, PlanningError) as exc:
+                failure = Refusal(PlanningError(str(exc)))  # the next fastest
                 continue
-            return trajectory
+            invalid = self._judged(trajectory, candidate, entry, self._check_samples)
+            if invalid is not None:
+                failure = invalid  # its samples break a rule: the next fastest
+                continue
+            offered += 1
+            for check in self.checks:
+                ranged = getattr(check, 'check_range', None)
+                if ranged is not None:
+                    refusal = self._judged(trajectory, candidate, entry, ranged)
+                else:
+                    try:
+                        check(trajectory)
+                        refusal = None
+                    except PlanningError as exc:
+                        refusal = Refusal(exc)
+                if refusal is not None:
+                    break
+            else:
+                return trajectory
+            refused = refused or refusal
+            if offered == CHECKED_TRIES:
+                break
+        if not offered:
+            reason = failure.error() if isinstance(failure, Refusal) else failure
+            raise PlanningError(
+                f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {reason}"
+            )
         return refused
 
-    def _plan(
+    def _judged(self, trajectory, candidate: Candidate, entry: float, rule) -> Refusal | None:
+        """The Refusal of a range rule, rule(trajectory, first, last), or None if it passes.
+
+        The rule is run on the free segment (samples 0 to the pre-grasp) and, once per
+        candidate and entry speed, on the fixed part (the pre-grasp to the end), whose verdict,
+        a refusal too, is remembered: the fixed part's samples depend neither on the start nor
+        (but for whole turns of joints) on the shift.
+        """
+        pre = trajectory.waypoint('pre_grasp').index
+        last = len(trajectory.times) - 1
+        key = (entry, rule)
+        if key not in candidate.verdicts:
+            try:
+                rule(trajectory, pre, last)
+                candidate.verdicts[key] = None
+            except PlanningError as exc:
+                candidate.verdicts[key] = (exc, pre)
+        known = candidate.verdicts[key]
+        if known is not None:
+            error, at = known
+            # found on a fetch from another start: its times differ, found again on demand
+            return Refusal(error, None if at == pre else (rule, trajectory, pre, last))
+        try:
+            rule(trajectory, 0, pre)
+        except PlanningError as exc:
+            return Refusal(exc)
+        return None
+
+    def _timed(
         self,
         spec: PartType,
         slot: Slot,
@@ -769,10 +858,11 @@ class FetchPlanner:
         begin: np.ndarray,
         raise_by: float,
         skip: int = 0,
-    ) -> Iterator[FetchTrajectory]:
-        """Validated trajectories of the fastest candidates from begin, fastest first.
+    ) -> list:
+        """(candidate, shift, entry, free segment) of the fastest candidates from begin.
 
-        Raises PlanningError when none validates.
+        Sorted by the total duration; up to ASSEMBLY_TRIES, each shifted by whole turns next
+        to begin, its free segment timed.
         """
         candidates = self.candidates(self.task, spec, slot, destination, raise_by, skip)
         shifts, valid = self._turns(candidates, begin)
@@ -803,25 +893,7 @@ class FetchPlanner:
                 )
             )
         timed.sort(key=lambda option: option[:2])
-        failure = 'no candidate chain can be reached from the start within the joint limits'
-        offered = 0
-        for _, _, candidate, shift, entry, free in timed[:ASSEMBLY_TRIES]:
-            try:
-                trajectory = self._assemble(
-                    spec, slot, destination, begin, candidate, shift, entry, free
-                )
-                self.validate(trajectory)
-            except (TrajectoryError, PlanningError) as exc:
-                failure = str(exc)  # its samples break a limit or a rule: the next fastest
-                continue
-            yield trajectory
-            offered += 1
-            if offered == CHECKED_TRIES:
-                return
-        if not offered:
-            raise PlanningError(
-                f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {failure}"
-            )
+        return [option[2:] for option in timed[:ASSEMBLY_TRIES]]
 
     def _turns(self, candidates: list, begin: np.ndarray) -> tuple:
         """Whole-turn shifts (C, 6) of chains, and whether each chain has one.
@@ -895,8 +967,11 @@ class FetchPlanner:
         shift: np.ndarray,
         entry: float,
         free,
-    ) -> FetchTrajectory:
-        """One trajectory from the free segment and the candidate's fixed part."""
+    ) -> tuple:
+        """One trajectory from the free segment and the candidate's fixed part, and its entry.
+
+        The entry speed is 0 if the free segment was slowed down to keep the person's speed.
+        """
         period = self.workcell.sample_period
         fixed = self._fixed_samples(candidate, entry)
         for k in range(SLOWDOWNS):
@@ -941,7 +1016,7 @@ class FetchPlanner:
             for name in CARTESIAN_WAYPOINTS
         )
         release_time = float(times[marks['release']])
-        return FetchTrajectory(
+        trajectory = FetchTrajectory(
             joint_names=JOINT_NAMES,
             times=times,
             positions=positions,
@@ -956,6 +1031,7 @@ class FetchPlanner:
             release_time=release_time,
             fingers=finger_positions(times, float(times[marks['grasp']]), release_time, gripper),
         )
+        return trajectory, entry
 
     def plan_home(self, start) -> Trajectory:
         """Validated rest-to-rest trajectory from start to home (the turn of home nearest it).
@@ -1008,13 +1084,19 @@ class FetchPlanner:
     def validate(self, trajectory: FetchTrajectory) -> None:
         """Raise PlanningError unless the fetch keeps every limit and every safety rule.
 
-        By forward kinematics at every sample: joint limits (check_limits); the tool within
-        1 mm and 1 degree of every Cartesian waypoint (whose sample equals its joints); the
-        approach, lift, place and retreat within 2 mm of their straight lines; the tool
-        pointing down within safety.max_tilt_deg from the grasp to the release (the carried
-        part upright); the tool, and every corner of the carried part, no faster than the
-        person's max_speed inside the person's zone. A fetch must have a grasp and a release.
+        Joint limits (check_limits); a grasp and a release; each waypoint's sample equal to
+        its joints; and by forward kinematics at every sample (`_check_samples`): the tool
+        within 1 mm and 1 degree of every Cartesian waypoint; the approach, lift, place and
+        retreat within 2 mm of their straight lines; the tool pointing down within
+        safety.max_tilt_deg from the grasp to the release (the carried part upright); the
+        tool, and every corner of the carried part, no faster than the person's max_speed
+        inside the person's zone.
         """
+        self._check_structure(trajectory)
+        self._check_samples(trajectory, 0, len(trajectory.times) - 1)
+
+    def _check_structure(self, trajectory: FetchTrajectory) -> None:
+        """PlanningError unless within limits, with a grasp and a release, waypoints on it."""
         try:
             check_limits(trajectory, self.limits)
         except TrajectoryError as exc:
@@ -1026,51 +1108,61 @@ class FetchPlanner:
         at = np.array([trajectory.positions[w.index] for w in trajectory.waypoints])
         if not np.allclose(at, [w.positions for w in trajectory.waypoints], rtol=0.0, atol=1e-9):
             raise PlanningError('invalid trajectory: a waypoint is not on the trajectory')
-        posed = [i for i, w in enumerate(trajectory.waypoints) if w.pose is not None]
+
+    def _check_samples(self, trajectory: FetchTrajectory, first: int, last: int) -> None:
+        """PlanningError unless samples first..last keep validate's rules by forward kinematics.
+
+        The tool at each Cartesian waypoint in the range; each line, and the tilt and speed of
+        the carried part, where both their waypoints are in the range; the tool's speed near
+        the person between the range's samples. A structurally valid fetch (_check_structure).
+        """
+        tools = kinematics.forward(self.arm, trajectory.positions[first : last + 1])
+        inside = {w.name: w for w in trajectory.waypoints if first <= w.index <= last}
+        posed = [w for w in inside.values() if w.pose is not None]
         position, rotation = kinematics.pose_errors(
-            kinematics.forward(self.arm, at[posed]),
-            np.array([trajectory.waypoints[i].pose for i in posed]),
+            tools[[w.index - first for w in posed]], np.array([w.pose for w in posed])
         )
-        for i, p, r in zip(posed, position, rotation):
+        for waypoint, p, r in zip(posed, position, rotation):
             if p > POSITION_TOLERANCE or r > ROTATION_TOLERANCE:
                 raise PlanningError(
-                    f'invalid trajectory: tool misses {names[i]} by {p * 1e3:.2f} mm, '
+                    f'invalid trajectory: tool misses {waypoint.name} by {p * 1e3:.2f} mm, '
                     f'{math.degrees(r):.2f} deg'
                 )
-        tools = kinematics.forward(self.arm, trajectory.positions)
-        for first, last in (
+        for start, end in (
             ('pre_grasp', 'grasp'),
             ('grasp', 'lift'),
             ('carry', 'release'),
             ('release', 'retreat'),
         ):
-            if first in names and last in names:
-                a, b = trajectory.waypoint(first), trajectory.waypoint(last)
-                off = line_distance(tools[a.index : b.index + 1, :3, 3], a.pose, b.pose)
+            if start in inside and end in inside:
+                a, b = inside[start].index - first, inside[end].index - first
+                off = line_distance(tools[a : b + 1, :3, 3], inside[start].pose, inside[end].pose)
                 if off.max() > LINE_TOLERANCE:
-                    k = a.index + int(np.argmax(off))
+                    k = first + a + int(np.argmax(off))
                     raise PlanningError(
-                        f'invalid trajectory: {first} to {last} leaves its line by '
+                        f'invalid trajectory: {start} to {end} leaves its line by '
                         f'{off.max() * 1e3:.2f} mm at t={trajectory.times[k]:.2f} s'
                     )
-        grasp, release = trajectory.waypoint('grasp').index, trajectory.waypoint('release').index
+        self._check_zone_speed(trajectory, tools[:, None, :3, 3], 'tool', offset=first)
+        if 'grasp' not in inside or 'release' not in inside:
+            return
+        grasp, release = inside['grasp'].index - first, inside['release'].index - first
         tilt = np.arccos(np.clip(-tools[grasp : release + 1, 2, 2], -1.0, 1.0))
         if tilt.max() > self.workcell.safety.max_tilt + 1e-9:
-            k = grasp + int(np.argmax(tilt))
+            k = first + grasp + int(np.argmax(tilt))
             raise PlanningError(
                 f'invalid trajectory: the carried part tilts {math.degrees(tilt.max()):.1f} deg '
                 f'from upright at t={trajectory.times[k]:.2f} s (limit '
                 f'{math.degrees(self.workcell.safety.max_tilt):.1f} deg)'
             )
-        self._check_zone_speed(trajectory, tools[:, None, :3, 3], 'tool')
         spec = self.parts.get(trajectory.part)
         slot = next((s for s in spec.slots if s.name == trajectory.slot), None) if spec else None
         if slot is not None:
-            corners = part_corners(spec, slot, trajectory.waypoint('grasp').pose[None])[0]
+            corners = part_corners(spec, slot, inside['grasp'].pose[None])[0]
             carried = tools[grasp : release + 1]
             points = carried[:, None, :3, :3] @ corners[None, :, :, None]
             points = points[..., 0] + carried[:, None, :3, 3]
-            self._check_zone_speed(trajectory, points, 'carried part', offset=grasp)
+            self._check_zone_speed(trajectory, points, 'carried part', offset=first + grasp)
 
     def _zone_speeds(self, points: np.ndarray) -> np.ndarray:
         """Highest speed (m/s) between samples of points (n, m, 3) in a person zone.

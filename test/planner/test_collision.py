@@ -43,11 +43,13 @@ def with_obstacles(workcell, obstacles):
     return dataclasses.replace(workcell, safety=safety)
 
 
-def reference(checker, trajectory, labels=None):
+def reference(checker, trajectory, labels=None, first=0, last=None):
     """Brute force over every sample: (smallest distance - clearance, earliest colliding time).
 
-    FCL at every sample of every pair whose proven lower bound is within 5 cm of its clearance.
+    FCL at every sample first..last of every pair whose proven lower bound is within 5 cm of
+    its clearance.
     """
+    last = len(trajectory.times) - 1 if last is None else last
     bodies, objects, pairs = checker.scene(trajectory)
     poses = checker._poses(bodies, trajectory.positions)
     geometry = collision.body_geometry(bodies)
@@ -56,7 +58,9 @@ def reference(checker, trajectory, labels=None):
         if labels and bodies[b].label not in labels:
             continue
         for lo, hi, keep in segments:
-            samples = np.arange(lo, hi + 1)
+            samples = np.arange(max(lo, first), min(hi, last) + 1)
+            if not len(samples):
+                continue
             n = len(samples)
             lower, _ = checker.bounds(
                 poses[samples, a],
@@ -243,6 +247,34 @@ def test_an_obstacle_in_the_way_of_a_fetch_is_caught(shelf_planner, fetch):
     assert error.time == pytest.approx(reference(checker, fetch, labels={'block'})[1])
     assert error.time <= fetch.times[middle]
     assert isinstance(error, PlanningError)
+
+
+def test_a_range_check_gives_the_whole_checks_verdict_on_its_samples(shelf_planner, fetch):
+    """A block in the carry's way: each sample range is judged as brute force judges it."""
+    lift, release = fetch.waypoint('lift').index, fetch.waypoint('release').index
+    middle = (lift + release) // 2
+    tool = kinematics.forward(shelf_planner.arm, fetch.positions[middle])[:3, 3]
+    block = Obstacle('block', tool, np.array([0.05, 0.05, 0.05]))
+    checker = CollisionChecker(
+        shelf_planner.arm, with_obstacles(shelf_planner.workcell, [block]), 'shelf_game'
+    )
+    last = len(fetch.times) - 1
+    marks = [w.index for w in fetch.waypoints]
+    ranges = [(0, marks[0]), (marks[0], last), (0, lift), (lift, last), (middle, last)]
+    ranges += [(middle - 7, middle + 3), (middle, middle), (release, last), (3, 3 + 137)]
+    caught = 0
+    for first, end in ranges:
+        gap, earliest = reference(checker, fetch, first=first, last=end)
+        if gap <= 0.0:
+            with pytest.raises(CollisionError, match='block') as error:
+                checker.check_range(fetch, first, end)
+            assert error.value.time == pytest.approx(earliest), (first, end)
+            caught += 1
+        else:
+            assert checker.check_range(fetch, first, end) is None, (first, end)
+    assert 3 <= caught < len(ranges)
+    with pytest.raises(PlanningError, match='not in the fetch'):
+        checker.check_range(fetch, 10, last + 1)
 
 
 def test_an_obstacle_a_hair_beyond_the_clearance_is_no_false_alarm(shelf_planner, fetch):

@@ -246,6 +246,63 @@ def test_a_refusing_check_gets_other_chains_then_a_raised_carry(planner, fresh):
     assert planner.next_slot['short_column'] == 0
 
 
+class RangeCheck:
+    """A range check that records its calls and refuses the fixed parts of refused grasps."""
+
+    def __init__(self, refuse_all=False):
+        self.calls, self.refused, self.refuse_all = [], [], refuse_all
+
+    def __call__(self, trajectory):
+        raise AssertionError('a range check is not called on the whole fetch')
+
+    def check_range(self, trajectory, first, last):
+        self.calls.append((trajectory, first, last))
+        if first == 0:  # the free segment, to the pre-grasp
+            assert last == trajectory.waypoint('pre_grasp').index
+            return
+        assert (first, last) == (trajectory.waypoint('pre_grasp').index, len(trajectory.times) - 1)
+        grasp = np.remainder(trajectory.waypoint('grasp').positions, kinematics.TWO_PI)
+        if not self.refused:
+            self.refused.append(grasp)
+        if self.refuse_all or any(np.allclose(grasp, g) for g in self.refused):
+            raise PlanningError(f'fixed part refused from t = {trajectory.times[first]:.2f} s')
+
+
+def test_a_range_check_judges_each_fixed_part_once(planner, fresh):
+    check = RangeCheck()
+    ranged = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[check])
+    first = ranged.plan('short_column', slot=0)
+    assert any(f > 0 for _, f, _ in check.calls) and any(f == 0 for _, f, _ in check.calls)
+    grasp = np.remainder(first.waypoint('grasp').positions, kinematics.TWO_PI)
+    assert not np.allclose(grasp, check.refused[0])  # the fastest was refused
+    check.calls.clear()
+    again = ranged.plan('short_column', slot=0)
+    # the refused chain is skipped unchecked, the accepted one's fixed part not checked again
+    assert [(t is again, f) for t, f, _ in check.calls] == [(True, 0)]
+    assert np.array_equal(again.positions, first.positions)
+
+
+def test_a_remembered_refusal_names_the_time_on_this_fetch(planner, fresh):
+    check = RangeCheck(refuse_all=True)
+    ranged = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[check])
+    with pytest.raises(PlanningError, match='fixed part refused') as from_home:
+        ranged.plan('long_column', slot=0)
+    check.calls.clear()
+    with pytest.raises(PlanningError, match='fixed part refused') as again:
+        ranged.plan('long_column', slot=0)
+    assert not check.calls and str(again.value) == str(from_home.value)  # all remembered
+    start = planner.plan('shelf', slot=0).positions[-1]
+    with pytest.raises(PlanningError, match='fixed part refused') as moved:
+        ranged.plan('long_column', start, slot=0)
+    # a refusal remembered from home is judged again to name the time on this fetch
+    named = {
+        f'fixed part refused from t = {t.times[f]:.2f} s'
+        for t, f, _ in check.calls
+        if f > 0 and np.allclose(t.positions[0], start)
+    }
+    assert str(moved.value) in named and str(moved.value) != str(from_home.value)
+
+
 def test_validation_catches_tilt_and_speed_near_the_person(planner, fresh):
     trajectory = planner.plan('long_column', slot=0)
     grasp, release = (trajectory.waypoint(n).index for n in ('grasp', 'release'))
