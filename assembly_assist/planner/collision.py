@@ -39,6 +39,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import fcl
@@ -104,7 +105,7 @@ class Shape:
     dimensions: tuple
     origin: np.ndarray
 
-    @property
+    @cached_property
     def bounding_radius(self) -> float:
         """Radius of the smallest ball about the centre that holds the shape (m)."""
         if self.kind == 'sphere':
@@ -112,6 +113,19 @@ class Shape:
         if self.kind == 'cylinder':
             return math.hypot(self.dimensions[0], self.dimensions[1] / 2.0)
         return 0.5 * math.sqrt(sum(d * d for d in self.dimensions))
+
+    @cached_property
+    def spine(self) -> tuple:
+        """Half of a segment (3,) in the shape's frame, and a radius about it that holds it."""
+        if self.kind == 'sphere':
+            return np.zeros(3), self.dimensions[0]
+        if self.kind == 'cylinder':
+            return np.array([0.0, 0.0, self.dimensions[1] / 2.0]), self.dimensions[0]
+        size = np.array(self.dimensions)
+        longest = int(np.argmax(size))
+        return np.eye(3)[longest] * size[longest] / 2.0, 0.5 * float(
+            np.hypot(*np.delete(size, longest))
+        )
 
     def geometry(self):
         """The FCL geometry of the shape."""
@@ -156,6 +170,49 @@ class ArmModel:
                 turned = joint.origin
             poses[joint.child] = poses[joint.parent] @ turned
         return poses
+
+    @cached_property
+    def placements(self) -> dict:
+        """Per link, (frame, pose): its pose is pose in frame k of arm_frames.
+
+        Frame 0 is the root, frame k the link that arm joint k (JOINT_NAMES, from 1) turns;
+        the fixed joints and the fingers (at FINGER_ANGLE) in between give the constant pose.
+        """
+        arm_index = {name: i for i, name in enumerate(JOINT_NAMES)}
+        found = {self.root: (0, np.eye(4))}
+        for joint in self.joints:
+            frame, pose = found[joint.parent]
+            if joint.name in arm_index:
+                found[joint.child] = (arm_index[joint.name] + 1, np.eye(4))
+            elif joint.kind != 'fixed':
+                turned = _turn(joint.axis, np.array([FINGER_ANGLE]))[0]
+                found[joint.child] = (frame, pose @ joint.origin @ turned)
+            else:
+                found[joint.child] = (frame, pose @ joint.origin)
+        return found
+
+    @cached_property
+    def _arm_steps(self) -> tuple:
+        """Per arm joint: the frame above it, the constant pose to its axis, and the axis."""
+        by_name = {joint.name: joint for joint in self.joints}
+        steps = []
+        for name in JOINT_NAMES:
+            joint = by_name[name]
+            frame, pose = self.placements[joint.parent]
+            steps.append((frame, pose @ joint.origin, joint.axis))
+        return tuple(steps)
+
+    def arm_frames(self, q) -> np.ndarray:
+        """Poses (M, 7, 4, 4) of the root and of the links each arm joint turns, at q (M, 6).
+
+        The same poses as link_poses, in one pass over the arm's joints.
+        """
+        q = np.asarray(q, dtype=np.float64)
+        frames = np.empty((len(q), len(JOINT_NAMES) + 1, 4, 4))
+        frames[:, 0] = np.eye(4)
+        for j, (frame, pose, axis) in enumerate(self._arm_steps):
+            frames[:, j + 1] = frames[:, frame] @ pose @ _turn(axis, q[:, j])
+        return frames
 
     def chain_to(self, link: str) -> list:
         """The joints from the root down to link, in order."""
@@ -261,12 +318,17 @@ def _shape(name: str, element) -> Shape:
 
 @dataclass(frozen=True)
 class _Body:
-    """A shape to check: its label, the link it rides on (None: fixed in the base frame), reach."""
+    """A shape to check: its label, the link it rides on (None: fixed in the base frame), reach.
+
+    frame, offset: its pose is offset in that frame of ArmModel.arm_frames.
+    """
 
     label: str
     shape: Shape
     link: str | None
     reach: np.ndarray
+    frame: int
+    offset: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -314,11 +376,14 @@ class CollisionChecker:
                 Shape(o.name, 'box', tuple(o.size), _translation(o.centre)),
                 None,
                 np.zeros(len(JOINT_NAMES)),
+                0,
+                _translation(o.centre),
             )
             for o in workcell.safety.obstacles_of(self.task)
         ]
         self.objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.bodies]
         self.obstacle_objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.obstacles]
+        self.moving = [i for i, body in enumerate(self.bodies) if body.reach.any()]
         wanted = {frozenset(pair) for pair in SELF_PAIRS}
         self.self_pairs = [
             (i, k)
@@ -330,7 +395,9 @@ class CollisionChecker:
     def _body(self, label: str, link: str, shape: Shape) -> _Body:
         """A body riding on link, with its reach from every arm joint's axis."""
         extent = float(np.linalg.norm(shape.origin[:3, 3])) + shape.bounding_radius
-        return _Body(label, shape, link, self.model.reach(link, extent))
+        frame, pose = self.model.placements[link]
+        reach = self.model.reach(link, extent)
+        return _Body(label, shape, link, reach, frame, pose @ shape.origin)
 
     def __call__(self, trajectory: Trajectory) -> None:
         """Raise CollisionError if the fetch comes within the clearance of anything."""
@@ -343,14 +410,21 @@ class CollisionChecker:
         """
         self.check(trajectory, first, last)
 
-    def scene(self, trajectory: Trajectory) -> tuple:
-        """Bodies, their FCL objects, and the checked pairs of a fetch.
+    def scene(self, trajectory: Trajectory, first: int = 0, last: int | None = None) -> tuple:
+        """Bodies, their FCL objects, and the pairs checked on samples first..last of a fetch.
 
         A pair is (body, other body, other is an obstacle, segments), each segment an inclusive
-        sample range with the clearance kept on it (the allowed contacts of the module docstring).
+        sample range within first..last (None: the fetch's end) with the clearance kept on it
+        (the allowed contacts of the module docstring). The carried part and its supports
+        change nothing outside the waypoints before the grasp and after the release (where
+        the gripper's exemption ends the whole clearance holds again): a range outside them
+        has neither.
         """
         q = np.asarray(trajectory.positions, dtype=np.float64)
-        last = len(q) - 1
+        end = len(q) - 1
+        last = end if last is None else last
+        if not 0 <= first <= last <= end:
+            raise PlanningError(f'samples {first}..{last} are not in the fetch (0..{end})')
         order = sorted(trajectory.waypoints, key=lambda w: w.index)
         names = [w.name for w in order]
         for needed in ('grasp', 'release'):
@@ -359,20 +433,29 @@ class CollisionChecker:
         g, r = names.index('grasp'), names.index('release')
         if r <= g:
             raise PlanningError(f'fetch of {trajectory.part}: release before grasp')
-        marks = [0] + [w.index for w in order] + [last]
+        marks = [0] + [w.index for w in order] + [end]
         grasp, release = order[g].index, order[r].index
         reaching, lifted = marks[g], marks[g + 2]  # the waypoints before and after the grasp
         lowering, leaving = marks[r], marks[r + 2]  # and the release
+        c = self.clearance
+        pairs = [(i, k, False, [(0, end, c)]) for i, k in self.self_pairs]
+        if last <= reaching or first >= leaving:
+            pairs += [
+                (i, len(self.bodies) + k, True, [(0, end, c)])
+                for k in range(len(self.obstacles))
+                for i in self.moving
+            ]
+            return self.bodies + self.obstacles, self.objects + self.obstacle_objects, _cut(
+                pairs, first, last
+            )
         carried = self._part_body(trajectory, q[grasp])
         bodies = self.bodies + [carried] + self.obstacles
         objects = (
             self.objects + [fcl.CollisionObject(carried.shape.geometry())] + self.obstacle_objects
         )
-        part, first = len(self.bodies), len(self.bodies) + 1
+        part, obstacle = len(self.bodies), len(self.bodies) + 1
         held = self._poses(bodies, q[[grasp, release]])
-        c = self.clearance
-        pairs = []
-        for k in range(first, len(bodies)):
+        for k in range(obstacle, len(bodies)):
             picked, placed = (self._distance(objects, part, k, pose) <= c for pose in held)
             loose, firm = [], []  # part exempt; gripper at zero clearance
             if picked:
@@ -382,45 +465,34 @@ class CollisionChecker:
                 loose.append((lowering, release, None))
                 firm.append((lowering, leaving, 0.0))
             pairs.append((part, k, True, _segments(grasp, release, loose, c)))
-            for i, body in enumerate(self.bodies):
-                if body.reach.any():  # the base does not move: it is mounted on the table
-                    gripper = firm if body.link in HOLDING_LINKS else []
-                    pairs.append((i, k, True, _segments(0, last, gripper, c)))
-        pairs += [(i, k, False, [(0, last, c)]) for i, k in self.self_pairs]
+            for i in self.moving:  # the base does not move: it is mounted on the table
+                gripper = firm if self.bodies[i].link in HOLDING_LINKS else []
+                pairs.append((i, k, True, _segments(0, end, gripper, c)))
         pairs += [
             (part, i, False, [(grasp, release, c)])
             for i, body in enumerate(self.bodies)
             if body.link not in HOLDING_LINKS
         ]
-        return bodies, objects, pairs
+        return bodies, objects, _cut(pairs, first, last)
 
     def check(self, trajectory: Trajectory, first: int = 0, last: int | None = None) -> CheckStats:
         """Check samples first..last of a fetch (None: to its end); raise CollisionError.
 
-        Returns what the check did. Every pair's segments are cut to the range, and the
-        checked samples start every STEP samples from first.
+        Returns what the check did. The checked samples start every STEP samples from first.
         """
-        bodies, objects, pairs = self.scene(trajectory)
-        q = np.asarray(trajectory.positions, dtype=np.float64)
-        last = len(q) - 1 if last is None else last
-        if not 0 <= first <= last < len(q):
-            raise PlanningError(f'samples {first}..{last} are not in the fetch (0..{len(q) - 1})')
-        inside = []
-        for a, b, box, segments in pairs:
-            cut = [
-                (max(lo, first) - first, min(hi, last) - first, keep)
-                for lo, hi, keep in segments
-                if lo <= last and hi >= first
-            ]
-            if cut:
-                inside.append((a, b, box, cut))
+        last = len(trajectory.times) - 1 if last is None else last
+        bodies, objects, pairs = self.scene(trajectory, first, last)
+        shifted = [
+            (a, b, box, [(lo - first, hi - first, keep) for lo, hi, keep in segments])
+            for a, b, box, segments in pairs
+        ]
         marks = {w.index - first for w in trajectory.waypoints if first <= w.index <= last}
         grid = np.array(sorted(set(range(0, last - first + 1, STEP)) | marks | {last - first}))
         return self._search(
             bodies,
             objects,
-            inside,
-            q[first : last + 1],
+            shifted,
+            np.asarray(trajectory.positions[first : last + 1], dtype=np.float64),
             grid,
             trajectory.times[first : last + 1],
         )
@@ -442,18 +514,14 @@ class CollisionChecker:
         )
         return self._body(shape.name, TOOL_LINK, shape)
 
-    def _poses(self, bodies: list, q: np.ndarray, links: dict | None = None) -> np.ndarray:
-        """Poses (S, bodies, 4, 4) in the base frame of every body at joints q (S, 6)."""
-        links = links or self.model.link_poses(q)
-        return np.stack(
-            [
-                (links[b.link] @ b.shape.origin)
-                if b.link
-                else np.broadcast_to(b.shape.origin, (len(q), 4, 4))
-                for b in bodies
-            ],
-            axis=1,
-        )
+    def _poses(self, bodies: list, q: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray:
+        """Poses (S, bodies, 4, 4) in the base frame of every body at joints q (S, 6).
+
+        frames: the model's arm_frames at q, if known.
+        """
+        frames = self.model.arm_frames(q) if frames is None else frames
+        offsets = np.stack([b.offset for b in bodies])
+        return frames[:, [b.frame for b in bodies]] @ offsets
 
     @staticmethod
     def bounds(pose_a, pose_b, geometry, a, b, box) -> tuple:
@@ -500,16 +568,19 @@ class CollisionChecker:
         the joint samples q (N, 6).
         """
         start, end = np.asarray(start), np.asarray(end)
-        links = self.model.link_poses(q[start])
-        near = self.axis_distances(links, self._poses(bodies, q[start], links)[:, :, :3, 3])
+        frames = self.model.arm_frames(q[start])
+        near = self.axis_distances(frames, self._poses(bodies, q[start], frames)[:, :, :3, 3])
         moved = (_travel(q)[end] - _travel(q)[start])[:, None, :]
         fixed = np.array([b.reach for b in bodies])[None]
         radius = np.array([b.shape.bounding_radius for b in bodies])[None, :, None]
         return np.sum(_sweep(moved, fixed, near, radius), axis=-1)
 
-    def axis_distances(self, links: dict, centres: np.ndarray) -> np.ndarray:
-        """Distances (S, bodies, 6) of body centres (S, bodies, 3) from each arm joint's axis."""
-        frames = np.stack([links[joint.child] for joint in self.axes], axis=1)  # (S, 6, 4, 4)
+    def axis_distances(self, frames: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """Distances (S, bodies, 6) of body centres (S, bodies, 3) from each arm joint's axis.
+
+        frames: the model's arm_frames (S, 7, 4, 4) at those samples.
+        """
+        frames = frames[:, 1:]  # each arm joint's child link, where its axis is fixed
         directions = np.einsum('sjik,jk->sji', frames[:, :, :3, :3], self.axis_directions)
         offset = centres[:, :, None, :] - frames[:, None, :, :3, 3]  # (S, bodies, 6, 3)
         along = np.einsum('sbjk,sjk->sbj', offset, directions)
@@ -557,9 +628,9 @@ class CollisionChecker:
             p, start, end = pending.T
             new = np.unique(start[~placed[start]])
             if len(new):
-                links = self.model.link_poses(q[new])
-                poses[new] = self._poses(bodies, q[new], links)
-                near[new] = self.axis_distances(links, poses[new, :, :3, 3])
+                frames = self.model.arm_frames(q[new])
+                poses[new] = self._poses(bodies, q[new], frames)
+                near[new] = self.axis_distances(frames, poses[new, :, :3, 3])
                 placed[new] = True
             a, b = first[p], second[p]
             # Per interval and body (many pairs share both), then per pair.
@@ -622,7 +693,7 @@ class CollisionChecker:
 
 def body_geometry(bodies: list) -> tuple:
     """Bounding radii (B,), spines (B, 3), their thicknesses (B,), obstacle half sizes (B, 3)."""
-    spines = [_spine(b.shape) for b in bodies]
+    spines = [b.shape.spine for b in bodies]
     return (
         np.array([b.shape.bounding_radius for b in bodies]),
         np.array([s[0] for s in spines]),
@@ -630,19 +701,6 @@ def body_geometry(bodies: list) -> tuple:
         np.array(
             [np.array(b.shape.dimensions) / 2.0 if b.link is None else np.zeros(3) for b in bodies]
         ),
-    )
-
-
-def _spine(shape: Shape) -> tuple:
-    """Half of a segment (3,) in the shape's frame, and a radius about it that holds the shape."""
-    if shape.kind == 'sphere':
-        return np.zeros(3), shape.dimensions[0]
-    if shape.kind == 'cylinder':
-        return np.array([0.0, 0.0, shape.dimensions[1] / 2.0]), shape.dimensions[0]
-    size = np.array(shape.dimensions)
-    longest = int(np.argmax(size))
-    return np.eye(3)[longest] * size[longest] / 2.0, 0.5 * float(
-        np.hypot(*np.delete(size, longest))
     )
 
 
@@ -686,6 +744,20 @@ def _sweep(moved, fixed, axis_distance, radius) -> np.ndarray:
     later = np.cumsum(share[..., ::-1], axis=-1)[..., ::-1] - share
     reach = np.where(fixed > 0.0, np.minimum(fixed, axis_distance + radius + later), 0.0)
     return moved * reach
+
+
+def _cut(pairs: list, first: int, last: int) -> list:
+    """The pairs with their segments cut to first..last; those with none there left out."""
+    found = []
+    for a, b, box, segments in pairs:
+        cut = [
+            (max(lo, first), min(hi, last), keep)
+            for lo, hi, keep in segments
+            if lo <= last and hi >= first
+        ]
+        if cut:
+            found.append((a, b, box, cut))
+    return found
 
 
 def _segments(lo: int, hi: int, overrides: list, clearance: float) -> list:

@@ -119,6 +119,21 @@ def test_our_forward_kinematics_places_the_tool_as_the_planner_does(shelf_planne
     )
 
 
+def test_bodies_are_placed_as_the_joint_tree_places_their_links(checker, fetch):
+    bodies, _, _ = checker.scene(fetch)
+    q = kinematics.random_configurations(kinematics.load_arm(URDF), 30, np.random.default_rng(6))
+    links = checker.model.link_poses(q)
+    fixed = np.eye(4)[None].repeat(30, axis=0)
+    expected = np.stack(
+        [(links[b.link] if b.link else fixed) @ b.shape.origin for b in bodies], axis=1
+    )
+    assert np.allclose(checker._poses(bodies, q), expected, atol=1e-12)
+    frames = checker.model.arm_frames(q)
+    for k, name in enumerate(kinematics.JOINT_NAMES):
+        child = next(j.child for j in checker.model.joints if j.name == name)
+        assert np.allclose(frames[:, k + 1], links[child], atol=1e-12)
+
+
 def test_unreadable_or_wrong_urdf_is_refused(tmp_path, shelf_planner):
     with pytest.raises(kinematics.KinematicsError, match='cannot read'):
         collision.load_arm_model(tmp_path / 'missing.urdf')
