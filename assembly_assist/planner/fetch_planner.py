@@ -166,21 +166,20 @@ class Candidate:
 
 @dataclass(frozen=True)
 class Refusal:
-    """Why a fetch was refused: the error and, for a remembered verdict, how to find it again.
+    """Why a fetch was refused: the error, and how to find it again for a remembered verdict.
 
-    again: (rule, trajectory, first, last) when the error was found on a fetch from another
-    start (its times differ): ``error()`` runs rule(trajectory, first, last) for the exact one.
+    again: None, or a callable raising the error as on the refused fetch itself (a verdict
+    remembered from a candidate's fixed part alone names times from its pre-grasp).
     """
 
     found: PlanningError
-    again: tuple | None = None
+    again: Callable[[], None] | None = None
 
     def error(self) -> PlanningError:
-        """The error, as on this fetch."""
+        """The error, as on the refused fetch."""
         if self.again is not None:
-            rule, *arguments = self.again
             try:
-                rule(*arguments)
+                self.again()
             except PlanningError as exc:
                 return exc
         return self.found
@@ -218,9 +217,9 @@ class FetchPlanner:
     fail with the first error if a check refuses those too. A check with a method
     check_range(trajectory, first, last) (inclusive sample indices; CollisionChecker has one)
     is run on ranges instead: on each plan's free segment, and once per candidate and entry
-    speed on the fixed part, whose verdict is remembered (`_judged`), like validation's own
-    rules by forward kinematics. Such a check must judge a range by its samples alone, the
-    same after whole turns of the joints.
+    speed on the fixed part alone, whose verdict, a refusal too, is remembered
+    (`_fixed_refusal`), like validation's own rules by forward kinematics. Such a check must
+    judge a range by its samples' positions alone, the same after whole turns of the joints.
     """
 
     def __init__(
@@ -776,42 +775,52 @@ class FetchPlanner:
     ):
         """The fastest validated fetch every check accepts, or the first check's Refusal.
 
-        The fastest candidates from begin are assembled and validated in turn (up to
-        ASSEMBLY_TRIES), and up to CHECKED_TRIES validated ones are offered to the checks.
-        Raises PlanningError when none validates.
+        The fastest candidates from begin are tried in turn (up to ASSEMBLY_TRIES): first
+        their fixed part (pre-grasp to retreat, at the entry speed) by validation's rules and
+        the range checks (`_fixed_refusal`, remembered), then the whole fetch's limits and
+        its free segment; up to CHECKED_TRIES whose fixed part validates are offered to the
+        checks. Raises PlanningError when none validates.
         """
         failure = 'no candidate chain can be reached from the start within the joint limits'
         refused, offered = None, 0
         for candidate, shift, entry, free in self._timed(
             spec, slot, destination, begin, raise_by, skip
         ):
-            try:
-                trajectory, entry = self._assemble(
-                    spec, slot, destination, begin, candidate, shift, entry, free
+
+            def planned(candidate=candidate, shift=shift, entry=entry, free=free):
+                """The fetch as planned, not slowed: to name a remembered refusal's time."""
+                head = sample_segment(free, self.workcell.sample_period)
+                return self._assemble(
+                    spec, slot, destination, begin, candidate, shift, entry, head
                 )
-                self._check_structure(trajectory)
-            except (TrajectoryError, PlanningError) as exc:
-                failure = Refusal(PlanningError(str(exc)))  # the next fastest
-                continue
-            invalid = self._judged(trajectory, candidate, entry, self._check_samples)
+
+            invalid, refusal = self._fixed_refusal(
+                spec, slot, destination, candidate, entry, planned
+            )
+            trajectory = None
+            if invalid is None and refusal is None:
+                try:
+                    head, used = self._free_samples(begin, candidate, shift, entry, free)
+                    trajectory = self._assemble(
+                        spec, slot, destination, begin, candidate, shift, used, head
+                    )
+                    if used != entry:  # slowed, it arrives at rest: another fixed part
+                        invalid, refusal = self._fixed_refusal(
+                            spec, slot, destination, candidate, used, lambda t=trajectory: t
+                        )
+                    if invalid is None and refusal is None:
+                        self._check_structure(trajectory)
+                        self._check_samples(trajectory, 0, trajectory.waypoint('pre_grasp').index)
+                except (TrajectoryError, PlanningError) as exc:
+                    invalid = Refusal(PlanningError(str(exc)))
             if invalid is not None:
-                failure = invalid  # its samples break a rule: the next fastest
+                failure = invalid  # its samples break a limit or a rule: the next fastest
                 continue
             offered += 1
-            for check in self.checks:
-                ranged = getattr(check, 'check_range', None)
-                if ranged is not None:
-                    refusal = self._judged(trajectory, candidate, entry, ranged)
-                else:
-                    try:
-                        check(trajectory)
-                        refusal = None
-                    except PlanningError as exc:
-                        refusal = Refusal(exc)
-                if refusal is not None:
-                    break
-            else:
-                return trajectory
+            if refusal is None:
+                refusal = self._free_refusal(trajectory)
+                if refusal is None:
+                    return trajectory
             refused = refused or refusal
             if offered == CHECKED_TRIES:
                 break
@@ -822,32 +831,68 @@ class FetchPlanner:
             )
         return refused
 
-    def _judged(self, trajectory, candidate: Candidate, entry: float, rule) -> Refusal | None:
-        """The Refusal of a range rule, rule(trajectory, first, last), or None if it passes.
+    def _fixed_refusal(
+        self,
+        spec: PartType,
+        slot: Slot,
+        destination: str,
+        candidate: Candidate,
+        entry: float,
+        fetch: Callable,
+    ) -> tuple:
+        """(validation's, a range check's) Refusal of a candidate's fixed part, None if none.
 
-        The rule is run on the free segment (samples 0 to the pre-grasp) and, once per
-        candidate and entry speed, on the fixed part (the pre-grasp to the end), whose verdict,
-        a refusal too, is remembered: the fixed part's samples depend neither on the start nor
-        (but for whole turns of joints) on the shift.
+        Validation's rules by forward kinematics (`_check_samples`), then each check's
+        check_range, judged once per candidate and entry speed on the fixed part alone (a
+        trajectory from the pre-grasp, unshifted: those rules judge by positions, the same
+        after whole turns) and remembered, a refusal too. fetch() gives the fetch itself, on
+        which a refusal is found again when reported, to name its time there.
+        """
+        rules = [self._check_samples] + [
+            check.check_range for check in self.checks if hasattr(check, 'check_range')
+        ]
+        alone = None
+        for k, rule in enumerate(rules):
+            key = (entry, rule)
+            if key not in candidate.verdicts:
+                if alone is None:
+                    pre = candidate.paths[0].joints[0]
+                    alone = self._assemble(
+                        spec, slot, destination, pre, candidate, np.zeros(6), entry, None
+                    )
+                try:
+                    rule(alone, 0, len(alone.times) - 1)
+                    candidate.verdicts[key] = None
+                except PlanningError as exc:
+                    candidate.verdicts[key] = exc
+            error = candidate.verdicts[key]
+            if error is not None:
+
+                def again(rule=rule):
+                    """Run the rule on the fixed part of the fetch itself."""
+                    trajectory = fetch()
+                    first = trajectory.waypoint('pre_grasp').index
+                    rule(trajectory, first, len(trajectory.times) - 1)
+
+                refusal = Refusal(error, again)
+                return (refusal, None) if k == 0 else (None, refusal)
+        return None, None
+
+    def _free_refusal(self, trajectory: FetchTrajectory) -> Refusal | None:
+        """The first check's Refusal of a fetch whose fixed part they accept, None if none.
+
+        A check with check_range judges the free segment (samples 0 to the pre-grasp), any
+        other the whole fetch.
         """
         pre = trajectory.waypoint('pre_grasp').index
-        last = len(trajectory.times) - 1
-        key = (entry, rule)
-        if key not in candidate.verdicts:
+        for check in self.checks:
             try:
-                rule(trajectory, pre, last)
-                candidate.verdicts[key] = None
+                if hasattr(check, 'check_range'):
+                    check.check_range(trajectory, 0, pre)
+                else:
+                    check(trajectory)
             except PlanningError as exc:
-                candidate.verdicts[key] = (exc, pre)
-        known = candidate.verdicts[key]
-        if known is not None:
-            error, at = known
-            # found on a fetch from another start: its times differ, found again on demand
-            return Refusal(error, None if at == pre else (rule, trajectory, pre, last))
-        try:
-            rule(trajectory, 0, pre)
-        except PlanningError as exc:
-            return Refusal(exc)
+                return Refusal(exc)
         return None
 
     def _timed(
@@ -957,6 +1002,23 @@ class FetchPlanner:
             candidate.samples[entry] = tuple(sampled)
         return candidate.samples[entry]
 
+    def _free_samples(self, begin, candidate: Candidate, shift, entry: float, free) -> tuple:
+        """The free segment's samples after begin, and its entry speed.
+
+        Slowed (by SLOWER each time, arriving at rest: entry 0) until the tool keeps the
+        person's speed.
+        """
+        period = self.workcell.sample_period
+        for k in range(SLOWDOWNS):
+            positions, velocities, accelerations = sample_segment(free, period)
+            if len(positions):
+                positions[-1] = candidate.paths[0].joints[0] + shift
+            if not len(positions) or self._zone_speed_ok(positions):
+                return (positions, velocities, accelerations), entry
+            entry = 0.0
+            free = self._free_segment(begin, candidate, shift, 0.0, SLOWER ** (k + 1))
+        raise TrajectoryError('the move to the pre-grasp is too fast near the person')
+
     def _assemble(
         self,
         spec: PartType,
@@ -966,28 +1028,18 @@ class FetchPlanner:
         candidate: Candidate,
         shift: np.ndarray,
         entry: float,
-        free,
-    ) -> tuple:
-        """One trajectory from the free segment and the candidate's fixed part, and its entry.
+        head,
+    ) -> FetchTrajectory:
+        """One trajectory: begin, the free segment's samples head, the fixed part at entry.
 
-        The entry speed is 0 if the free segment was slowed down to keep the person's speed.
+        head None: the fixed part alone, from begin at the pre-grasp (at rest: for the rules
+        judged by positions only).
         """
         period = self.workcell.sample_period
         fixed = self._fixed_samples(candidate, entry)
-        for k in range(SLOWDOWNS):
-            positions, velocities, accelerations = sample_segment(free, period)
-            if len(positions):
-                positions[-1] = candidate.paths[0].joints[0] + shift
-            if not len(positions) or self._zone_speed_ok(positions):
-                break
-            fixed = self._fixed_samples(candidate, 0.0)  # a slowed segment arrives at rest
-            entry = 0.0
-            free = self._free_segment(begin, candidate, shift, 0.0, SLOWER ** (k + 1))
-        else:
-            raise TrajectoryError('the move to the pre-grasp is too fast near the person')
         zero = np.zeros((1, 6))
-        parts = [(begin[None], zero, zero), (positions, velocities, accelerations)]
-        count = 1 + len(positions)
+        parts = [(begin[None], zero, zero)] + ([head] if head is not None else [])
+        count = sum(len(p[0]) for p in parts)
         marks = {'pre_grasp': count - 1}
         gripper = self.workcell.gripper
         dwells = (gripper.closing_time, self.destinations[destination].dwell)
@@ -1016,7 +1068,7 @@ class FetchPlanner:
             for name in CARTESIAN_WAYPOINTS
         )
         release_time = float(times[marks['release']])
-        trajectory = FetchTrajectory(
+        return FetchTrajectory(
             joint_names=JOINT_NAMES,
             times=times,
             positions=positions,
@@ -1031,7 +1083,6 @@ class FetchPlanner:
             release_time=release_time,
             fingers=finger_positions(times, float(times[marks['grasp']]), release_time, gripper),
         )
-        return trajectory, entry
 
     def plan_home(self, start) -> Trajectory:
         """Validated rest-to-rest trajectory from start to home (the turn of home nearest it).

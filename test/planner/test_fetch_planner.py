@@ -256,11 +256,12 @@ class RangeCheck:
         raise AssertionError('a range check is not called on the whole fetch')
 
     def check_range(self, trajectory, first, last):
-        self.calls.append((trajectory, first, last))
-        if first == 0:  # the free segment, to the pre-grasp
-            assert last == trajectory.waypoint('pre_grasp').index
+        pre = trajectory.waypoint('pre_grasp').index
+        fixed = (first, last) == (pre, len(trajectory.times) - 1)
+        self.calls.append((trajectory, first, fixed))
+        if not fixed:
+            assert (first, last) == (0, pre)  # the free segment
             return
-        assert (first, last) == (trajectory.waypoint('pre_grasp').index, len(trajectory.times) - 1)
         grasp = np.remainder(trajectory.waypoint('grasp').positions, kinematics.TWO_PI)
         if not self.refused:
             self.refused.append(grasp)
@@ -272,35 +273,34 @@ def test_a_range_check_judges_each_fixed_part_once(planner, fresh):
     check = RangeCheck()
     ranged = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[check])
     first = ranged.plan('short_column', slot=0)
-    assert any(f > 0 for _, f, _ in check.calls) and any(f == 0 for _, f, _ in check.calls)
+    assert {fixed for _, _, fixed in check.calls} == {True, False}
+    # the fixed parts are judged alone, from their pre-grasp
+    assert all(t.waypoint('pre_grasp').index == 0 for t, _, fixed in check.calls if fixed)
     grasp = np.remainder(first.waypoint('grasp').positions, kinematics.TWO_PI)
     assert not np.allclose(grasp, check.refused[0])  # the fastest was refused
     check.calls.clear()
     again = ranged.plan('short_column', slot=0)
     # the refused chain is skipped unchecked, the accepted one's fixed part not checked again
-    assert [(t is again, f) for t, f, _ in check.calls] == [(True, 0)]
+    assert [(t is again, fixed) for t, _, fixed in check.calls] == [(True, False)]
     assert np.array_equal(again.positions, first.positions)
 
 
-def test_a_remembered_refusal_names_the_time_on_this_fetch(planner, fresh):
+def test_a_remembered_refusal_names_the_time_on_the_refused_fetch(planner, fresh):
     check = RangeCheck(refuse_all=True)
     ranged = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[check])
     with pytest.raises(PlanningError, match='fixed part refused') as from_home:
         ranged.plan('long_column', slot=0)
-    check.calls.clear()
-    with pytest.raises(PlanningError, match='fixed part refused') as again:
-        ranged.plan('long_column', slot=0)
-    assert not check.calls and str(again.value) == str(from_home.value)  # all remembered
-    start = planner.plan('shelf', slot=0).positions[-1]
-    with pytest.raises(PlanningError, match='fixed part refused') as moved:
-        ranged.plan('long_column', start, slot=0)
-    # a refusal remembered from home is judged again to name the time on this fetch
-    named = {
-        f'fixed part refused from t = {t.times[f]:.2f} s'
-        for t, f, _ in check.calls
-        if f > 0 and np.allclose(t.positions[0], start)
-    }
-    assert str(moved.value) in named and str(moved.value) != str(from_home.value)
+    for start in (None, planner.plan('shelf', slot=0).positions[-1]):
+        check.calls.clear()
+        with pytest.raises(PlanningError, match='fixed part refused') as again:
+            ranged.plan('long_column', start, slot=0)
+        if start is None:  # every fixed part remembered: judged again only to name the time
+            assert len(check.calls) == 1 and str(again.value) == str(from_home.value)
+        trajectory, first, fixed = check.calls[-1]
+        assert fixed and first > 0
+        assert np.allclose(trajectory.positions[0], planner._start_state(start))
+        assert str(again.value) == f'fixed part refused from t = {trajectory.times[first]:.2f} s'
+    assert str(again.value) != str(from_home.value)
 
 
 def test_validation_catches_tilt_and_speed_near_the_person(planner, fresh):
