@@ -45,8 +45,9 @@ Plain Python: no ROS imports here.
 
 from __future__ import annotations
 
+import heapq
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -903,11 +904,12 @@ class FetchPlanner:
         begin: np.ndarray,
         raise_by: float,
         skip: int = 0,
-    ) -> list:
+    ) -> Iterator[tuple]:
         """(candidate, shift, entry, free segment) of the fastest candidates from begin.
 
-        Sorted by the total duration; up to ASSEMBLY_TRIES, each shifted by whole turns next
-        to begin, its free segment timed.
+        Up to ASSEMBLY_TRIES in order of their total duration, each shifted by whole turns
+        next to begin; a free segment is timed only when its lower bound (each joint's travel
+        at full speed, plus the fixed part) could beat the fastest timed so far.
         """
         candidates = self.candidates(self.task, spec, slot, destination, raise_by, skip)
         shifts, valid = self._turns(candidates, begin)
@@ -919,26 +921,21 @@ class FetchPlanner:
             for k, (entry, fixed) in enumerate(candidates[i].durations.items())
         ]
         options.sort(key=lambda option: option[:2])
-        timed = []
-        for bound, _, candidate, shift, entry in options:
-            if len(timed) >= ASSEMBLY_TRIES and bound >= min(t[0] for t in timed):
-                break
-            try:
-                free = self._free_segment(begin, candidate, shift, entry)
-            except TrajectoryError:
-                continue
-            timed.append(
-                (
-                    free.duration + candidate.durations[entry],
-                    len(timed),
-                    candidate,
-                    shift,
-                    entry,
-                    free,
-                )
-            )
-        timed.sort(key=lambda option: option[:2])
-        return [option[2:] for option in timed[:ASSEMBLY_TRIES]]
+        timed, pending = [], enumerate(options)  # timed: a heap by total duration
+        upcoming = next(pending, None)
+        for _ in range(ASSEMBLY_TRIES):
+            while upcoming is not None and (not timed or upcoming[1][0] < timed[0][0]):
+                order, (_, _, candidate, shift, entry) = upcoming
+                upcoming = next(pending, None)
+                try:
+                    free = self._free_segment(begin, candidate, shift, entry)
+                except TrajectoryError:
+                    continue
+                total = free.duration + candidate.durations[entry]
+                heapq.heappush(timed, (total, order, candidate, shift, entry, free))
+            if not timed:
+                return
+            yield heapq.heappop(timed)[2:]
 
     def _turns(self, candidates: list, begin: np.ndarray) -> tuple:
         """Whole-turn shifts (C, 6) of chains, and whether each chain has one.
