@@ -15,7 +15,9 @@ clearance plus the two shapes' bounds is clear on [a, b]; otherwise the interval
 PARTS pieces at newly checked samples, down to neighbouring samples. The result is exact at
 every sample: no collision is missed, and a pair keeping the clearance at every sample is never
 reported. Cheap lower and upper bounds in numpy (bounding balls, then the distance between
-segments inside the shapes) spare FCL the pairs they settle.
+segments inside the shapes) spare FCL the pairs they settle. A check of a range of samples
+(`check_range`, as the planner checks a fetch's free segment and its fixed part apart) cuts
+every pair's segments to the range and starts its checked samples at the range's first.
 
 Allowed contacts (not checked, or checked at zero clearance):
 - links on either side of a joint, and the pairs Kinova's MoveIt configuration of the j2n6s300
