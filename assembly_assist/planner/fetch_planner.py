@@ -45,6 +45,7 @@ Plain Python: no ROS imports here.
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
@@ -161,6 +162,28 @@ class Candidate:
     low: np.ndarray
     high: np.ndarray
     samples: dict = field(default_factory=dict)  # sampled fixed part per entry speed, on use
+    verdicts: dict = field(default_factory=dict)  # fixed part's per (entry speed, range rule)
+
+
+@dataclass(frozen=True)
+class Refusal:
+    """Why a fetch was refused: the error, and how to find it again for a remembered verdict.
+
+    again: None, or a callable raising the error as on the refused fetch itself (a verdict
+    remembered from a candidate's fixed part alone names times from its pre-grasp).
+    """
+
+    found: PlanningError
+    again: Callable[[], None] | None = None
+
+    def error(self) -> PlanningError:
+        """The error, as on the refused fetch."""
+        if self.again is not None:
+            try:
+                self.again()
+            except PlanningError as exc:
+                return exc
+        return self.found
 
 
 @dataclass(frozen=True)
@@ -192,7 +215,12 @@ class FetchPlanner:
     validated fetch (for example collision checks); one raising PlanningError makes the
     planner check the next fastest validated candidate (up to CHECKED_TRIES), then try once
     more with the lift waypoint (the start of the carry) raised by safety.via_raise, then
-    fail with the first error if a check refuses those too.
+    fail with the first error if a check refuses those too. A check with a method
+    check_range(trajectory, first, last) (inclusive sample indices; CollisionChecker has one)
+    is run on ranges instead: on each plan's free segment, and once per candidate and entry
+    speed on the fixed part alone, whose verdict, a refusal too, is remembered
+    (`_fixed_refusal`), like validation's own rules by forward kinematics. Such a check must
+    judge a range by its samples' positions alone, the same after whole turns of the joints.
     """
 
     def __init__(
@@ -726,13 +754,13 @@ class FetchPlanner:
             except PlanningError as exc:
                 if not skip:
                     raise
-                found = exc  # there is no further carry waypoint, or none of its chains fits
-            if not isinstance(found, PlanningError):
+                found = Refusal(exc)  # no further carry waypoint, or none of its chains fits
+            if isinstance(found, FetchTrajectory):
                 trajectory = found
                 break
             trajectory = trajectory or found
-        if isinstance(trajectory, PlanningError):
-            raise trajectory
+        if isinstance(trajectory, Refusal):
+            raise trajectory.error()
         if slot is None:
             self.next_slot[part] = (index + 1) % len(spec.slots)
         return trajectory
@@ -746,22 +774,129 @@ class FetchPlanner:
         raise_by: float,
         skip: int = 0,
     ):
-        """The fastest validated fetch every check accepts, or the first check's PlanningError.
+        """The fastest validated fetch every check accepts, or the first check's Refusal.
 
-        Up to CHECKED_TRIES validated candidates are checked in turn, fastest first.
+        The fastest candidates from begin are tried in turn (up to ASSEMBLY_TRIES): first
+        their fixed part (pre-grasp to retreat, at the entry speed) by validation's rules and
+        the range checks (`_fixed_refusal`, remembered), then the whole fetch's limits and
+        its free segment; up to CHECKED_TRIES whose fixed part validates are offered to the
+        checks. Raises PlanningError when none validates.
         """
-        refused = None
-        for trajectory in self._plan(spec, slot, destination, begin, raise_by, skip):
-            try:
-                for check in self.checks:
-                    check(trajectory)
-            except PlanningError as exc:
-                refused = refused or exc
+        failure = 'no candidate chain can be reached from the start within the joint limits'
+        refused, offered = None, 0
+        for candidate, shift, entry, free in self._timed(
+            spec, slot, destination, begin, raise_by, skip
+        ):
+
+            def planned(candidate=candidate, shift=shift, entry=entry, free=free):
+                """The fetch as planned, not slowed: to name a remembered refusal's time."""
+                head = sample_segment(free, self.workcell.sample_period)
+                return self._assemble(
+                    spec, slot, destination, begin, candidate, shift, entry, head
+                )
+
+            invalid, refusal = self._fixed_refusal(
+                spec, slot, destination, candidate, entry, planned
+            )
+            trajectory = None
+            if invalid is None and refusal is None:
+                try:
+                    head, used = self._free_samples(begin, candidate, shift, entry, free)
+                    trajectory = self._assemble(
+                        spec, slot, destination, begin, candidate, shift, used, head
+                    )
+                    if used != entry:  # slowed, it arrives at rest: another fixed part
+                        invalid, refusal = self._fixed_refusal(
+                            spec, slot, destination, candidate, used, lambda t=trajectory: t
+                        )
+                    if invalid is None and refusal is None:
+                        self._check_structure(trajectory)
+                        self._check_samples(trajectory, 0, trajectory.waypoint('pre_grasp').index)
+                except (TrajectoryError, PlanningError) as exc:
+                    invalid = Refusal(PlanningError(str(exc)))
+            if invalid is not None:
+                failure = invalid  # its samples break a limit or a rule: the next fastest
                 continue
-            return trajectory
+            offered += 1
+            if refusal is None:
+                refusal = self._free_refusal(trajectory)
+                if refusal is None:
+                    return trajectory
+            refused = refused or refusal
+            if offered == CHECKED_TRIES:
+                break
+        if not offered:
+            reason = failure.error() if isinstance(failure, Refusal) else failure
+            raise PlanningError(
+                f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {reason}"
+            )
         return refused
 
-    def _plan(
+    def _fixed_refusal(
+        self,
+        spec: PartType,
+        slot: Slot,
+        destination: str,
+        candidate: Candidate,
+        entry: float,
+        fetch: Callable,
+    ) -> tuple:
+        """(validation's, a range check's) Refusal of a candidate's fixed part, None if none.
+
+        Validation's rules by forward kinematics (`_check_samples`), then each check's
+        check_range, judged once per candidate and entry speed on the fixed part alone (a
+        trajectory from the pre-grasp, unshifted: those rules judge by positions, the same
+        after whole turns) and remembered, a refusal too. fetch() gives the fetch itself, on
+        which a refusal is found again when reported, to name its time there.
+        """
+        rules = [self._check_samples] + [
+            check.check_range for check in self.checks if hasattr(check, 'check_range')
+        ]
+        alone = None
+        for k, rule in enumerate(rules):
+            key = (entry, rule)
+            if key not in candidate.verdicts:
+                if alone is None:
+                    pre = candidate.paths[0].joints[0]
+                    alone = self._assemble(
+                        spec, slot, destination, pre, candidate, np.zeros(6), entry, None
+                    )
+                try:
+                    rule(alone, 0, len(alone.times) - 1)
+                    candidate.verdicts[key] = None
+                except PlanningError as exc:
+                    candidate.verdicts[key] = exc
+            error = candidate.verdicts[key]
+            if error is not None:
+
+                def again(rule=rule):
+                    """Run the rule on the fixed part of the fetch itself."""
+                    trajectory = fetch()
+                    first = trajectory.waypoint('pre_grasp').index
+                    rule(trajectory, first, len(trajectory.times) - 1)
+
+                refusal = Refusal(error, again)
+                return (refusal, None) if k == 0 else (None, refusal)
+        return None, None
+
+    def _free_refusal(self, trajectory: FetchTrajectory) -> Refusal | None:
+        """The first check's Refusal of a fetch whose fixed part they accept, None if none.
+
+        A check with check_range judges the free segment (samples 0 to the pre-grasp), any
+        other the whole fetch.
+        """
+        pre = trajectory.waypoint('pre_grasp').index
+        for check in self.checks:
+            try:
+                if hasattr(check, 'check_range'):
+                    check.check_range(trajectory, 0, pre)
+                else:
+                    check(trajectory)
+            except PlanningError as exc:
+                return Refusal(exc)
+        return None
+
+    def _timed(
         self,
         spec: PartType,
         slot: Slot,
@@ -769,10 +904,12 @@ class FetchPlanner:
         begin: np.ndarray,
         raise_by: float,
         skip: int = 0,
-    ) -> Iterator[FetchTrajectory]:
-        """Validated trajectories of the fastest candidates from begin, fastest first.
+    ) -> Iterator[tuple]:
+        """(candidate, shift, entry, free segment) of the fastest candidates from begin.
 
-        Raises PlanningError when none validates.
+        Up to ASSEMBLY_TRIES in order of their total duration, each shifted by whole turns
+        next to begin; a free segment is timed only when its lower bound (each joint's travel
+        at full speed, plus the fixed part) could beat the fastest timed so far.
         """
         candidates = self.candidates(self.task, spec, slot, destination, raise_by, skip)
         shifts, valid = self._turns(candidates, begin)
@@ -784,44 +921,21 @@ class FetchPlanner:
             for k, (entry, fixed) in enumerate(candidates[i].durations.items())
         ]
         options.sort(key=lambda option: option[:2])
-        timed = []
-        for bound, _, candidate, shift, entry in options:
-            if len(timed) >= ASSEMBLY_TRIES and bound >= min(t[0] for t in timed):
-                break
-            try:
-                free = self._free_segment(begin, candidate, shift, entry)
-            except TrajectoryError:
-                continue
-            timed.append(
-                (
-                    free.duration + candidate.durations[entry],
-                    len(timed),
-                    candidate,
-                    shift,
-                    entry,
-                    free,
-                )
-            )
-        timed.sort(key=lambda option: option[:2])
-        failure = 'no candidate chain can be reached from the start within the joint limits'
-        offered = 0
-        for _, _, candidate, shift, entry, free in timed[:ASSEMBLY_TRIES]:
-            try:
-                trajectory = self._assemble(
-                    spec, slot, destination, begin, candidate, shift, entry, free
-                )
-                self.validate(trajectory)
-            except (TrajectoryError, PlanningError) as exc:
-                failure = str(exc)  # its samples break a limit or a rule: the next fastest
-                continue
-            yield trajectory
-            offered += 1
-            if offered == CHECKED_TRIES:
+        timed, pending = [], enumerate(options)  # timed: a heap by total duration
+        upcoming = next(pending, None)
+        for _ in range(ASSEMBLY_TRIES):
+            while upcoming is not None and (not timed or upcoming[1][0] < timed[0][0]):
+                order, (_, _, candidate, shift, entry) = upcoming
+                upcoming = next(pending, None)
+                try:
+                    free = self._free_segment(begin, candidate, shift, entry)
+                except TrajectoryError:
+                    continue
+                total = free.duration + candidate.durations[entry]
+                heapq.heappush(timed, (total, order, candidate, shift, entry, free))
+            if not timed:
                 return
-        if not offered:
-            raise PlanningError(
-                f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {failure}"
-            )
+            yield heapq.heappop(timed)[2:]
 
     def _turns(self, candidates: list, begin: np.ndarray) -> tuple:
         """Whole-turn shifts (C, 6) of chains, and whether each chain has one.
@@ -885,6 +999,23 @@ class FetchPlanner:
             candidate.samples[entry] = tuple(sampled)
         return candidate.samples[entry]
 
+    def _free_samples(self, begin, candidate: Candidate, shift, entry: float, free) -> tuple:
+        """The free segment's samples after begin, and its entry speed.
+
+        Slowed (by SLOWER each time, arriving at rest: entry 0) until the tool keeps the
+        person's speed.
+        """
+        period = self.workcell.sample_period
+        for k in range(SLOWDOWNS):
+            positions, velocities, accelerations = sample_segment(free, period)
+            if len(positions):
+                positions[-1] = candidate.paths[0].joints[0] + shift
+            if not len(positions) or self._zone_speed_ok(positions):
+                return (positions, velocities, accelerations), entry
+            entry = 0.0
+            free = self._free_segment(begin, candidate, shift, 0.0, SLOWER ** (k + 1))
+        raise TrajectoryError('the move to the pre-grasp is too fast near the person')
+
     def _assemble(
         self,
         spec: PartType,
@@ -894,25 +1025,18 @@ class FetchPlanner:
         candidate: Candidate,
         shift: np.ndarray,
         entry: float,
-        free,
+        head,
     ) -> FetchTrajectory:
-        """One trajectory from the free segment and the candidate's fixed part."""
+        """One trajectory: begin, the free segment's samples head, the fixed part at entry.
+
+        head None: the fixed part alone, from begin at the pre-grasp (at rest: for the rules
+        judged by positions only).
+        """
         period = self.workcell.sample_period
         fixed = self._fixed_samples(candidate, entry)
-        for k in range(SLOWDOWNS):
-            positions, velocities, accelerations = sample_segment(free, period)
-            if len(positions):
-                positions[-1] = candidate.paths[0].joints[0] + shift
-            if not len(positions) or self._zone_speed_ok(positions):
-                break
-            fixed = self._fixed_samples(candidate, 0.0)  # a slowed segment arrives at rest
-            entry = 0.0
-            free = self._free_segment(begin, candidate, shift, 0.0, SLOWER ** (k + 1))
-        else:
-            raise TrajectoryError('the move to the pre-grasp is too fast near the person')
         zero = np.zeros((1, 6))
-        parts = [(begin[None], zero, zero), (positions, velocities, accelerations)]
-        count = 1 + len(positions)
+        parts = [(begin[None], zero, zero)] + ([head] if head is not None else [])
+        count = sum(len(p[0]) for p in parts)
         marks = {'pre_grasp': count - 1}
         gripper = self.workcell.gripper
         dwells = (gripper.closing_time, self.destinations[destination].dwell)
@@ -1008,13 +1132,19 @@ class FetchPlanner:
     def validate(self, trajectory: FetchTrajectory) -> None:
         """Raise PlanningError unless the fetch keeps every limit and every safety rule.
 
-        By forward kinematics at every sample: joint limits (check_limits); the tool within
-        1 mm and 1 degree of every Cartesian waypoint (whose sample equals its joints); the
-        approach, lift, place and retreat within 2 mm of their straight lines; the tool
-        pointing down within safety.max_tilt_deg from the grasp to the release (the carried
-        part upright); the tool, and every corner of the carried part, no faster than the
-        person's max_speed inside the person's zone. A fetch must have a grasp and a release.
+        Joint limits (check_limits); a grasp and a release; each waypoint's sample equal to
+        its joints; and by forward kinematics at every sample (`_check_samples`): the tool
+        within 1 mm and 1 degree of every Cartesian waypoint; the approach, lift, place and
+        retreat within 2 mm of their straight lines; the tool pointing down within
+        safety.max_tilt_deg from the grasp to the release (the carried part upright); the
+        tool, and every corner of the carried part, no faster than the person's max_speed
+        inside the person's zone.
         """
+        self._check_structure(trajectory)
+        self._check_samples(trajectory, 0, len(trajectory.times) - 1)
+
+    def _check_structure(self, trajectory: FetchTrajectory) -> None:
+        """PlanningError unless within limits, with a grasp and a release, waypoints on it."""
         try:
             check_limits(trajectory, self.limits)
         except TrajectoryError as exc:
@@ -1026,51 +1156,61 @@ class FetchPlanner:
         at = np.array([trajectory.positions[w.index] for w in trajectory.waypoints])
         if not np.allclose(at, [w.positions for w in trajectory.waypoints], rtol=0.0, atol=1e-9):
             raise PlanningError('invalid trajectory: a waypoint is not on the trajectory')
-        posed = [i for i, w in enumerate(trajectory.waypoints) if w.pose is not None]
+
+    def _check_samples(self, trajectory: FetchTrajectory, first: int, last: int) -> None:
+        """PlanningError unless samples first..last keep validate's rules by forward kinematics.
+
+        The tool at each Cartesian waypoint in the range; each line, and the tilt and speed of
+        the carried part, where both their waypoints are in the range; the tool's speed near
+        the person between the range's samples. A structurally valid fetch (_check_structure).
+        """
+        tools = kinematics.forward(self.arm, trajectory.positions[first : last + 1])
+        inside = {w.name: w for w in trajectory.waypoints if first <= w.index <= last}
+        posed = [w for w in inside.values() if w.pose is not None]
         position, rotation = kinematics.pose_errors(
-            kinematics.forward(self.arm, at[posed]),
-            np.array([trajectory.waypoints[i].pose for i in posed]),
+            tools[[w.index - first for w in posed]], np.array([w.pose for w in posed])
         )
-        for i, p, r in zip(posed, position, rotation):
+        for waypoint, p, r in zip(posed, position, rotation):
             if p > POSITION_TOLERANCE or r > ROTATION_TOLERANCE:
                 raise PlanningError(
-                    f'invalid trajectory: tool misses {names[i]} by {p * 1e3:.2f} mm, '
+                    f'invalid trajectory: tool misses {waypoint.name} by {p * 1e3:.2f} mm, '
                     f'{math.degrees(r):.2f} deg'
                 )
-        tools = kinematics.forward(self.arm, trajectory.positions)
-        for first, last in (
+        for start, end in (
             ('pre_grasp', 'grasp'),
             ('grasp', 'lift'),
             ('carry', 'release'),
             ('release', 'retreat'),
         ):
-            if first in names and last in names:
-                a, b = trajectory.waypoint(first), trajectory.waypoint(last)
-                off = line_distance(tools[a.index : b.index + 1, :3, 3], a.pose, b.pose)
+            if start in inside and end in inside:
+                a, b = inside[start].index - first, inside[end].index - first
+                off = line_distance(tools[a : b + 1, :3, 3], inside[start].pose, inside[end].pose)
                 if off.max() > LINE_TOLERANCE:
-                    k = a.index + int(np.argmax(off))
+                    k = first + a + int(np.argmax(off))
                     raise PlanningError(
-                        f'invalid trajectory: {first} to {last} leaves its line by '
+                        f'invalid trajectory: {start} to {end} leaves its line by '
                         f'{off.max() * 1e3:.2f} mm at t={trajectory.times[k]:.2f} s'
                     )
-        grasp, release = trajectory.waypoint('grasp').index, trajectory.waypoint('release').index
+        self._check_zone_speed(trajectory, tools[:, None, :3, 3], 'tool', offset=first)
+        if 'grasp' not in inside or 'release' not in inside:
+            return
+        grasp, release = inside['grasp'].index - first, inside['release'].index - first
         tilt = np.arccos(np.clip(-tools[grasp : release + 1, 2, 2], -1.0, 1.0))
         if tilt.max() > self.workcell.safety.max_tilt + 1e-9:
-            k = grasp + int(np.argmax(tilt))
+            k = first + grasp + int(np.argmax(tilt))
             raise PlanningError(
                 f'invalid trajectory: the carried part tilts {math.degrees(tilt.max()):.1f} deg '
                 f'from upright at t={trajectory.times[k]:.2f} s (limit '
                 f'{math.degrees(self.workcell.safety.max_tilt):.1f} deg)'
             )
-        self._check_zone_speed(trajectory, tools[:, None, :3, 3], 'tool')
         spec = self.parts.get(trajectory.part)
         slot = next((s for s in spec.slots if s.name == trajectory.slot), None) if spec else None
         if slot is not None:
-            corners = part_corners(spec, slot, trajectory.waypoint('grasp').pose[None])[0]
+            corners = part_corners(spec, slot, inside['grasp'].pose[None])[0]
             carried = tools[grasp : release + 1]
             points = carried[:, None, :3, :3] @ corners[None, :, :, None]
             points = points[..., 0] + carried[:, None, :3, 3]
-            self._check_zone_speed(trajectory, points, 'carried part', offset=grasp)
+            self._check_zone_speed(trajectory, points, 'carried part', offset=first + grasp)
 
     def _zone_speeds(self, points: np.ndarray) -> np.ndarray:
         """Highest speed (m/s) between samples of points (n, m, 3) in a person zone.
