@@ -92,6 +92,9 @@ MIN_PIECE = 0.06
 #: by much: the carry is the fetch's longest joint motion).
 PAIRS_PER_GRASP = 2
 MAX_PAIRS = 12
+#: Paths of dense IK solved in one batch: the place lines of the next carry waypoints are
+#: followed together up to about this many (below it numpy's per-call cost dominates).
+FOLLOW_ROWS = 128
 #: Margin (m) by which the carry waypoint keeps the part outside the person zones.
 ZONE_MARGIN = 0.02
 #: Longest place line (m) searched for a carry waypoint outside the person zones.
@@ -389,15 +392,13 @@ class FetchPlanner:
         starts, rotation_index = self.grasp_branches(task, part, slot)
         grasps = grasp_poses(part, slot)[rotation_index]
         settings = self.workcell.ik
-        follow = kinematics.follow_path
         pre = translated(grasps, -part.approach_distance * grasps[:, :3, 2])
         s_approach, approach_targets = line_poses(pre, grasps)
-        approach_joints, approach_ok = follow(
-            self.arm, approach_targets[:, ::-1], starts, settings, MAX_KNOT_STEP
-        )
         lifted = translated(grasps, np.array([0.0, 0.0, part.lift_height + raise_by]))
         s_lift, lift_targets = line_poses(grasps, lifted)
-        lift_joints, lift_ok = follow(self.arm, lift_targets, starts, settings, MAX_KNOT_STEP)
+        (approach_joints, lift_joints), (approach_ok, lift_ok) = follow_lines(
+            self.arm, (approach_targets[:, ::-1], lift_targets), starts, settings
+        )
         grasp_ok = approach_ok & lift_ok
         # release poses: the grasp rotations present, each turned by every release turn
         rotations = sorted(set(rotation_index[grasp_ok].tolist()))
@@ -421,17 +422,28 @@ class FetchPlanner:
         s_retreat, retreat_targets = line_poses(
             releases, translated(releases, destination.retreat)
         )
-        retreat_joints, retreat_ok = follow(
-            self.arm, retreat_targets, release_joints, settings, MAX_KNOT_STEP
+        offsets = self._outside_zones(point, hull, destination.approach)
+        places = [line_poses(translated(releases, offset), releases) for offset in offsets]
+        batch = max(1, FOLLOW_ROWS // len(releases))  # place lines followed together
+        (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
+            self.arm,
+            [retreat_targets] + [targets[:, ::-1] for _, targets in places[:batch]],
+            release_joints,
+            settings,
         )
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
         kept, served = [], 0
-        for offset in self._outside_zones(point, hull, destination.approach):
-            carry_points = translated(releases, offset)
-            s_place, place_targets = line_poses(carry_points, releases)
-            place_back, place_ok = follow(
-                self.arm, place_targets[:, ::-1], release_joints, settings, MAX_KNOT_STEP
-            )
+        for line, (s_place, place_targets) in enumerate(places):
+            if line == len(backs):
+                more = follow_lines(
+                    self.arm,
+                    [targets[:, ::-1] for _, targets in places[line : line + batch]],
+                    release_joints,
+                    settings,
+                )
+                backs, place_oks = backs + more[0], place_oks + more[1]
+            place_back, place_ok = backs[line], place_oks[line]
+            carry_points = place_targets[:, 0]
             found = []
             for g, b in self._pairs(
                 lift_joints[:, -1],
@@ -1367,6 +1379,32 @@ def line_poses(starts: np.ndarray, ends: np.ndarray) -> tuple:
         ends[:, None, :3, 3] - starts[:, None, :3, 3]
     )
     return s, poses
+
+
+def follow_lines(arm, lines: Sequence, starts: np.ndarray, settings) -> tuple:
+    """Dense IK along several sets of lines from the same starts, in one batch.
+
+    lines: targets (C, K_i, 4, 4) per set, all from starts (C, 6); returns the joints
+    (C, K_i, 6) and whether each line was followed (C,) per set (`kinematics.follow_path`).
+    """
+    knots = [len(targets[0]) for targets in lines]
+    count, total = len(starts), max(knots)
+    padded = np.empty((len(lines) * count, total, 4, 4))
+    for i, targets in enumerate(lines):
+        padded[i * count : (i + 1) * count, : knots[i]] = targets
+        padded[i * count : (i + 1) * count, knots[i] :] = targets[:, -1:]
+    joints, ok = kinematics.follow_path(
+        arm,
+        padded,
+        np.tile(starts, (len(lines), 1)),
+        settings,
+        MAX_KNOT_STEP,
+        np.repeat(knots, count),
+    )
+    return (
+        [joints[i * count : (i + 1) * count, :k] for i, k in enumerate(knots)],
+        [ok[i * count : (i + 1) * count] for i in range(len(lines))],
+    )
 
 
 def release_turns(difference: float) -> np.ndarray:

@@ -1,10 +1,10 @@
 """Kinematics of the Kinova Gen2 j2n6s300: URDF chain, FK, batched IK, whole-turn shifts, limits.
 
-Everything is float64. pytorch-kinematics (and torch) is imported lazily, on the first call
-that needs the chain, so that modules which only read configuration start quickly. It parses
-the URDF and runs the batched random-restart IK; forward kinematics, the Jacobian and the
-dense IK along Cartesian paths (`follow_path`) are our own numpy code on the joint origins it
-parsed (the same transforms, without torch's per-call overhead).
+Everything is float64. pytorch-kinematics (and torch) is imported lazily, when the URDF is
+loaded: it parses the chain. Forward kinematics, the Jacobian, the batched random-restart IK
+(pytorch-kinematics' PseudoInverseIK method) and the dense IK along Cartesian paths
+(`follow_path`) are our own numpy code on the joint origins it parsed (the same transforms,
+without torch's per-call overhead).
 """
 
 from __future__ import annotations
@@ -194,23 +194,67 @@ def near_singular(q, margin: float) -> np.ndarray:
     return (elbow < margin) | (wrist < margin)
 
 
-def ik_candidates(arm: Arm, targets: np.ndarray, seeds: np.ndarray, settings: IKSettings) -> tuple:
-    """Raw batched IK: solutions (T, S, 6) for targets (T, 4, 4) from seeds (S, 6); converged."""
-    import pytorch_kinematics as pk
-    import torch
+#: Damping of the random-restart IK's steps: lambda^2 plus this times the squared pose error
+#: (Levenberg-Marquardt; pytorch-kinematics' PseudoInverseIK defaults, whose solve this is).
+IK_REGULARIZATION = 1e-9
+IK_LM_DAMPING = 0.1
+#: Iterations without a smaller error after which a target's restarts are given up ("any").
+IK_PATIENCE = 2
 
-    solver = pk.PseudoInverseIK(
-        arm.chain,
-        retry_configs=torch.from_numpy(np.ascontiguousarray(seeds, dtype=np.float64)),
-        max_iterations=settings.iterations,
-        pos_tolerance=settings.position_tolerance,
-        rot_tolerance=settings.rotation_tolerance,
-        enforce_joint_limits=False,  # its turn shifting ignores the seed: done in select_solution
-        early_stopping_any_converged=True,
-    )
-    goal = torch.from_numpy(np.ascontiguousarray(targets, dtype=np.float64))
-    result = solver.solve(pk.Transform3d(matrix=goal, dtype=torch.float64))
-    return result.solutions.numpy(), result.converged.numpy()
+
+def ik_candidates(arm: Arm, targets: np.ndarray, seeds: np.ndarray, settings: IKSettings) -> tuple:
+    """Raw batched IK: solutions (T, S, 6) for targets (T, 4, 4) from seeds (S, 6); converged.
+
+    Damped least squares from every seed at once, the rotation error as a rotation vector;
+    pytorch-kinematics' PseudoInverseIK solve (early stopping when any restart of a target
+    converged or any stopped improving) in our numpy kinematics, without torch's per-call
+    cost. A restart keeps its first converged joints.
+    """
+    targets = np.asarray(targets, dtype=np.float64)
+    count, restarts = len(targets), len(seeds)
+    q = np.tile(np.asarray(seeds, dtype=np.float64), (count, 1, 1))
+    solutions = q.copy()
+    converged = np.zeros((count, restarts), dtype=bool)
+    remaining = np.ones(count, dtype=bool)
+    best, stalled, last = None, None, False
+    regularization = IK_REGULARIZATION * np.eye(6)
+    for k in range(settings.iterations + 1):
+        matrix, tool = jacobian(arm, q)
+        error = np.concatenate(
+            [
+                targets[:, None, :3, 3] - tool[..., :3, 3],
+                _rotation_vectors(targets[:, None, :3, :3] @ tool[..., :3, :3].swapaxes(-1, -2)),
+            ],
+            axis=-1,
+        )
+        done = (np.linalg.norm(error[..., :3], axis=-1) < settings.position_tolerance) & (
+            np.linalg.norm(error[..., 3:], axis=-1) < settings.rotation_tolerance
+        )
+        solutions = np.where(converged[..., None], solutions, q)
+        converged |= done
+        remaining &= ~done.any(axis=1)
+        size = np.linalg.norm(error, axis=-1)
+        if best is None:
+            best, stalled = size, np.zeros(size.shape, dtype=int)
+        else:
+            improved = size < best
+            best = np.where(improved, size, best)
+            stalled = np.where(improved, 0, stalled + 1)
+            remaining &= (stalled <= IK_PATIENCE).any(axis=1)
+        if last or k == settings.iterations:
+            break
+        last = not remaining.any()  # one more step, judged like the others
+        damping = regularization + IK_LM_DAMPING * (size**2)[..., None, None] * np.eye(6)
+        square = matrix @ matrix.swapaxes(-1, -2) + damping
+        q = q + (matrix.swapaxes(-1, -2) @ np.linalg.solve(square, error[..., None]))[..., 0]
+    return solutions, converged
+
+
+def _rotation_vectors(matrices: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3), angles in [0, pi]."""
+    shape = matrices.shape[:-2]
+    flat = Rotation.from_matrix(matrices.reshape(-1, 3, 3)).as_rotvec()
+    return flat.reshape(shape + (3,))
 
 
 def select_solution(
@@ -297,7 +341,12 @@ KNOT_ITERATIONS = 8
 
 
 def follow_path(
-    arm: Arm, targets: np.ndarray, start: np.ndarray, settings: IKSettings, max_step: float
+    arm: Arm,
+    targets: np.ndarray,
+    start: np.ndarray,
+    settings: IKSettings,
+    max_step: float,
+    knots: np.ndarray | None = None,
 ) -> tuple:
     """Dense IK along paths: joints (C, K, 6) reaching targets (C, K, 4, 4) from start (C, 6).
 
@@ -306,42 +355,63 @@ def follow_path(
     whether every knot converged within the settings' tolerances, stayed within the limits
     and away from singularities, and moved no joint more than max_step (rad) between knots
     (a larger step means the solution jumped to another branch).
+
+    Each path is solved on its own (its result does not depend on the others in the batch)
+    and given up at its first failing knot; the joints of a failed path are undefined.
+    knots: the number of knots (C,) of each path (None: all K); a path's joints after its
+    last knot repeat its last knot's.
     """
-    count, knots = targets.shape[:2]
+    count, total = targets.shape[:2]
+    lengths = np.full(count, total) if knots is None else np.asarray(knots)
     q = np.array(start, dtype=np.float64)
     previous = q.copy()
-    joints = np.empty((count, knots, 6))
+    joints = np.empty((count, total, 6))
     ok = np.ones(count, dtype=bool)
     damping = np.eye(6) * 1e-6
-    for k in range(knots):
-        guess = q + (q - previous) if k > 1 else q
-        previous, q = q, guess
+    tight = np.array([settings.position_tolerance, settings.rotation_tolerance])
+    for k in range(total):
+        rows = np.flatnonzero(ok & (k < lengths))
+        if not len(rows):
+            joints[:, k:] = q[:, None]
+            break
+        x = q[rows] + (q[rows] - previous[rows]) if k > 1 else q[rows].copy()
+        pending = np.arange(len(rows))  # rows of x whose knot has not converged yet
         for _ in range(min(settings.iterations, KNOT_ITERATIONS)):
-            matrix, tool = jacobian(arm, q)
+            if not len(pending):
+                break
+            matrix, tool = jacobian(arm, x[pending])
+            goal = targets[rows[pending], k]
             error = np.concatenate(
                 [
-                    targets[:, k, :3, 3] - tool[:, :3, 3],
-                    rotation_error(tool[:, :3, :3], targets[:, k, :3, :3]),
+                    goal[:, :3, 3] - tool[:, :3, 3],
+                    rotation_error(tool[:, :3, :3], goal[:, :3, :3]),
                 ],
                 axis=-1,
             )
-            position = np.linalg.norm(error[:, :3], axis=-1)
-            rotation = np.linalg.norm(error[:, 3:], axis=-1)
-            done = (position <= settings.position_tolerance * 0.1) & (
-                rotation <= settings.rotation_tolerance * 0.1
+            sizes = np.stack(
+                [np.linalg.norm(error[:, :3], axis=-1), np.linalg.norm(error[:, 3:], axis=-1)],
+                axis=-1,
             )
-            if (done | ~ok).all():
-                break
+            moving = ~(sizes <= 0.1 * tight).all(axis=-1)
+            pending, matrix, error, sizes = (
+                pending[moving],
+                matrix[moving],
+                error[moving],
+                sizes[moving],
+            )
             square = matrix @ matrix.swapaxes(-1, -2) + damping
-            q = q + (matrix.swapaxes(-1, -2) @ np.linalg.solve(square, error[..., None]))[..., 0]
+            step = matrix.swapaxes(-1, -2) @ np.linalg.solve(square, error[..., None])
+            x[pending] += step[..., 0]
         else:
-            ok &= (position <= settings.position_tolerance) & (
-                rotation <= settings.rotation_tolerance
-            )
-        ok &= np.all(np.isfinite(q), axis=-1)
-        joints[:, k] = q
+            # out of iterations: the last evaluated error must be within the tolerances
+            missed = pending[~(sizes <= tight).all(axis=-1)]
+            ok[rows[missed]] = False
+        good = np.all(np.isfinite(x), axis=-1) & within_limits(arm, x)
+        good &= ~near_singular(x, settings.singularity_margin)
         if k:
-            ok &= np.abs(q - joints[:, k - 1]).max(axis=-1) <= max_step
-    ok &= within_limits(arm, joints).all(axis=-1)
-    ok &= ~near_singular(joints, settings.singularity_margin).any(axis=-1)
+            good &= np.abs(x - q[rows]).max(axis=-1) <= max_step
+        ok[rows] &= good
+        previous[rows] = q[rows]
+        q[rows] = x
+        joints[:, k] = q
     return joints, ok

@@ -194,3 +194,60 @@ def test_ik_of_an_unreachable_pose_fails(arm):
     far = kinematics.pose([2.0, 0.0, 0.3], [0.0, 0.0, 0.0])
     with pytest.raises(IKError, match='no IK solution'):
         kinematics.solve_ik(arm, far[None], HOME, restarts, SETTINGS)
+
+
+def test_batched_ik_matches_pytorch_kinematics_pseudo_inverse_ik(arm):
+    import pytorch_kinematics as pk
+    import torch
+
+    rng = np.random.default_rng(6)
+    seeds = np.vstack([HOME[None], kinematics.random_configurations(arm, 8, rng)])
+    targets = kinematics.forward(arm, kinematics.random_configurations(arm, 6, rng))
+    solver = pk.PseudoInverseIK(
+        arm.chain,
+        retry_configs=torch.from_numpy(seeds),
+        max_iterations=SETTINGS.iterations,
+        pos_tolerance=SETTINGS.position_tolerance,
+        rot_tolerance=SETTINGS.rotation_tolerance,
+        enforce_joint_limits=False,
+        early_stopping_any_converged=True,
+    )
+    expected = solver.solve(pk.Transform3d(matrix=torch.from_numpy(targets), dtype=torch.float64))
+    solutions, converged = kinematics.ik_candidates(arm, targets, seeds, SETTINGS)
+    assert converged.any()
+    assert np.array_equal(converged, expected.converged.numpy())
+    # pytorch-kinematics builds its joint origins in float32, then casts
+    assert np.allclose(solutions, expected.solutions.numpy(), atol=1e-5)
+
+
+def joint_line(arm, first, last, knots):
+    """Tool poses (knots, 4, 4) along the straight joint-space line from first to last."""
+    share = np.linspace(0.0, 1.0, knots)[:, None]
+    return kinematics.forward(arm, first + share * (last - first))
+
+
+def test_follow_path_tracks_each_path_on_its_own(arm):
+    ends = [HOME + np.array([0.3, -0.2, 0.2, 0.4, 0.3, -0.5]), HOME + 0.1]
+    paths = np.array([joint_line(arm, HOME, end, 12) for end in ends])
+    starts = np.array([HOME, HOME])
+    joints, ok = kinematics.follow_path(arm, paths, starts, SETTINGS, 0.5)
+    assert ok.all()
+    position, rotation = kinematics.pose_errors(kinematics.forward(arm, joints), paths)
+    assert position.max() <= SETTINGS.position_tolerance
+    assert rotation.max() <= SETTINGS.rotation_tolerance
+    alone, alone_ok = kinematics.follow_path(arm, paths[1:], starts[1:], SETTINGS, 0.5)
+    assert alone_ok.all() and np.array_equal(alone[0], joints[1])
+    # a shorter path in the batch: its knots, then its last knot's joints again
+    short, short_ok = kinematics.follow_path(arm, paths, starts, SETTINGS, 0.5, [12, 7])
+    assert short_ok.all() and np.array_equal(short[0], joints[0])
+    cut, _ = kinematics.follow_path(arm, paths[1:, :7], starts[1:], SETTINGS, 0.5)
+    assert np.array_equal(short[1, :7], cut[0])
+    assert np.array_equal(short[1, 7:], np.repeat(cut[0, -1:], 5, axis=0))
+
+
+def test_follow_path_fails_a_path_into_a_wrist_singularity(arm):
+    folded = HOME.copy()
+    folded[4] = math.pi + math.radians(3.0)  # joint 5 near 180 deg: within the margin
+    paths = np.array([joint_line(arm, HOME, folded, 15), joint_line(arm, HOME, HOME + 0.1, 15)])
+    _, ok = kinematics.follow_path(arm, paths, np.array([HOME, HOME]), SETTINGS, 0.5)
+    assert ok.tolist() == [False, True]
