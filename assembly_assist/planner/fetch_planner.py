@@ -308,14 +308,35 @@ class FetchPlanner:
         """The cached candidates of a slot and destination.
 
         raise_by: the carry raised by this (m); skip: the nearest carry waypoints with
-        candidates left out (the next ones taken instead).
+        candidates left out (the next ones taken instead). The carry waypoints' candidates
+        are solved once for every skip (`_served_lines`, cached under the key without skip).
         """
         key = (task, part.name, slot.name, destination, raise_by, skip)
-        if key not in self.cache:
-            self.cache[key] = self._solve_candidates(
-                task, part, slot, self.destinations[destination], raise_by, skip
+        if key in self.cache:
+            return self.cache[key]
+        lines = key[:-1]  # the serving carry waypoints' candidates so far, and the rest
+        if lines not in self.cache:
+            place = self.destinations[destination]
+            self.cache[lines] = ([], self._served_lines(task, part, slot, place, raise_by))
+        served, more = self.cache[lines]
+        wanted = skip + (PLACE_LINES if self.destinations[destination].base else 1)
+        while len(served) < wanted:
+            try:
+                served.append(next(more))
+            except StopIteration:
+                break
+            except PlanningError:
+                del self.cache[lines]  # solved again next time, as the first time
+                raise
+        kept = [candidate for found in served[skip:wanted] for candidate in found]
+        if not kept:
+            raise PlanningError(
+                f"slot '{slot.name}' of part '{part.name}' to {destination}: no IK branch "
+                'and rotation follows the whole chain (pre_grasp to retreat) within joint '
+                'limits, away from singularities and with the part upright'
             )
-        return self.cache[key]
+        self.cache[key] = kept
+        return kept
 
     def grasp_branches(self, task: str, part: PartType, slot: Slot) -> tuple:
         """Distinct valid IK solutions (B, 6) of a slot's grasp poses and their rotation index."""
@@ -371,17 +392,17 @@ class FetchPlanner:
                     break
         return np.array(joints).reshape(-1, 6), np.array(index, dtype=int)
 
-    def _solve_candidates(
+    def _served_lines(
         self,
         task: str,
         part: PartType,
         slot: Slot,
         destination: Destination,
         raise_by: float,
-        skip: int = 0,
-    ) -> list:
-        """Pair every grasp branch with every release branch of the same tool rotation.
+    ) -> Iterator[list]:
+        """The candidates of each carry waypoint that has some, nearest first (a generator).
 
+        Each grasp branch is paired with the release branches of the same tool rotation.
         The approach and lift lines are followed from each grasp branch, the place and
         retreat lines from each release branch (random-restart IK of the release poses, the
         part turned by release_turns); the carry between lift and carry waypoints is a
@@ -432,7 +453,7 @@ class FetchPlanner:
             settings,
         )
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
-        kept, served = [], 0
+        release_side = {}  # the place and retreat lines per carry waypoint, branch and turns
         for line, (s_place, place_targets) in enumerate(places):
             if line == len(backs):
                 more = follow_lines(
@@ -454,17 +475,36 @@ class FetchPlanner:
                 release_rotation,
             ):
                 if g not in grasp_side:
-                    grasp_side[g] = (
+                    grasp_side[g] = self._grasp_side(
                         self._line(
                             s_approach, approach_joints[g, ::-1], approach_targets[g], None, speed
                         ),
                         self._line(s_lift, lift_joints[g], lift_targets[g], corners[g], speed),
                     )
+                shift = (
+                    kinematics.shift_turns(
+                        place_back[b, -1], lift_joints[g, -1], self.arm.lower, self.arm.upper
+                    )
+                    - place_back[b, -1]
+                )
+                key = (line, b, tuple(shift))  # the release's rotation is the grasp's
+                if key not in release_side:
+                    release_side[key] = self._release_side(
+                        self._line(
+                            s_place,
+                            place_back[b, ::-1] + shift,
+                            place_targets[b],
+                            corners[g],
+                            speed,
+                        ),
+                        self._line(
+                            s_retreat, retreat_joints[b] + shift, retreat_targets[b], None, speed
+                        ),
+                    )
                 candidate = self._pair(
-                    *grasp_side[g],
-                    (s_place, place_back[b, ::-1], place_targets[b], corners[g]),
-                    (s_retreat, retreat_joints[b], retreat_targets[b]),
-                    speed,
+                    grasp_side[g],
+                    release_side[key],
+                    corners[g],
                     self.workcell.gripper.closing_time + destination.dwell,
                     {
                         'pre_grasp': pre[g],
@@ -479,18 +519,8 @@ class FetchPlanner:
                     found.append(candidate)
                 if len(found) == MAX_PAIRS:
                     break
-            served += bool(found)
-            if served > skip:
-                kept += found
-            if served == skip + (PLACE_LINES if destination.base else 1):
-                break
-        if kept:
-            return kept
-        raise PlanningError(
-            f"slot '{slot.name}' of part '{part.name}' to {destination.name}: no IK branch "
-            'and rotation follows the whole chain (pre_grasp to retreat) within joint '
-            'limits, away from singularities and with the part upright'
-        )
+            if found:
+                yield found
 
     def _pairs(self, lifts, carries, grasp_ok, release_ok, grasp_rotation, release_rotation):
         """(grasp, release) branch pairs worth timing.
@@ -589,28 +619,59 @@ class FetchPlanner:
         """A Cartesian line as (JointPath, pieces), the pieces capped near the person."""
         return JointPath.through(s, joints), self._pieces(s, poses, corners, speed, ())
 
-    def _pair(self, approach, lift, place, retreat, speed, dwell, poses):
-        """The candidate joining a grasp branch's lines to a release branch's, or None."""
+    def _grasp_side(self, approach: tuple, lift: tuple) -> tuple:
+        """A grasp branch's approach and lift lines, timed: the part of _pair they alone fix.
+
+        (approach, lift, leave speed, lift timing or None, approach duration per entry speed).
+        """
         period = self.workcell.sample_period
-        lift_path, lift_pieces = lift
+        leave = self._entry_speed(*lift, at_end=True)
+        try:
+            timing = time_path(lift[0], list(lift[1]), self.limits, period, end_speed=leave)
+        except TrajectoryError:
+            timing = None
+        approach_times = {}
+        for entry in {0.0, self._entry_speed(*approach)}:
+            try:
+                approach_times[entry] = time_path(
+                    approach[0], list(approach[1]), self.limits, period, entry
+                ).duration
+            except TrajectoryError:
+                continue  # too short to stop from that speed
+        return approach, lift, leave, timing, approach_times
+
+    def _release_side(self, place: tuple, retreat: tuple) -> tuple:
+        """A release branch's place and retreat lines (turned next to a lift), timed.
+
+        (place, retreat, entry speed, their timings or None).
+        """
+        period = self.workcell.sample_period
+        enter = self._entry_speed(*place)
+        try:
+            timings = (
+                time_path(place[0], list(place[1]), self.limits, period, enter),
+                time_path(retreat[0], list(retreat[1]), self.limits, period),
+            )
+        except TrajectoryError:
+            timings = None
+        return place, retreat, enter, timings
+
+    def _pair(self, grasp: tuple, release: tuple, corners, dwell: float, poses: dict):
+        """The candidate joining a grasp branch's lines to a release branch's, or None.
+
+        grasp: from _grasp_side; release: from _release_side, turned next to its lift.
+        """
+        period = self.workcell.sample_period
+        approach, (lift_path, lift_pieces), leave, lift_timing, approach_times = grasp
+        (place_path, place_pieces), retreat_line, enter, timings = release
         q_lift = lift_path.joints[-1]
-        s_place, place_joints, place_targets, corners = place
-        shift = (
-            kinematics.shift_turns(place_joints[0], q_lift, self.arm.lower, self.arm.upper)
-            - place_joints[0]
-        )
-        place_path, place_pieces = self._line(
-            s_place, place_joints + shift, place_targets, corners, speed
-        )
-        s_retreat, retreat_joints, retreat_targets = retreat
-        retreat_line = self._line(s_retreat, retreat_joints + shift, retreat_targets, None, speed)
         chain = np.concatenate(
             [approach[0].joints, lift_path.joints, place_path.joints, retreat_line[0].joints]
         )
         if not kinematics.within_limits(self.arm, chain).all():
             return None
-        leave = self._entry_speed(lift_path, lift_pieces, at_end=True)
-        enter = self._entry_speed(place_path, place_pieces)
+        if lift_timing is None or timings is None or not approach_times:
+            return None
 
         def blended_carry(limits):
             """The carry within limits, leaving the lift and entering the place at speed."""
@@ -626,11 +687,6 @@ class FetchPlanner:
             )
 
         try:
-            timed = [
-                time_path(lift_path, list(lift_pieces), self.limits, period, end_speed=leave),
-                time_path(place_path, list(place_pieces), self.limits, period, enter),
-                time_path(*retreat_line[:1], list(retreat_line[1]), self.limits, period),
-            ]
             carry = blended_carry(self.limits)
         except TrajectoryError:
             return None
@@ -646,7 +702,7 @@ class FetchPlanner:
         )
         tried = [softer] + [scaled(self.limits, SLOWER ** (k + 1)) for k in range(SLOWDOWNS)]
         for limits in tried:
-            sampled = self._carry_samples(carry, q_lift, place[3])
+            sampled = self._carry_samples(carry, q_lift, corners)
             if sampled is not None:
                 break
             try:
@@ -656,28 +712,15 @@ class FetchPlanner:
         else:
             return None
         sampled[0][-1] = place_path.joints[0]
+        timed = (lift_timing, *timings)
         rest = sum(t.duration for t in timed) + len(sampled[0]) * period + dwell
-        approach_path, approach_pieces = approach
-        durations = {}
-        for entry in {0.0, self._entry_speed(approach_path, approach_pieces)}:
-            try:
-                durations[entry] = (
-                    rest
-                    + time_path(
-                        approach_path, list(approach_pieces), self.limits, period, entry
-                    ).duration
-                )
-            except TrajectoryError:
-                continue  # too short to stop from that speed
-        if not durations:
-            return None
         return Candidate(
-            paths=(approach_path, lift_path, place_path, retreat_line[0]),
-            pieces=(approach_pieces, lift_pieces, place_pieces, retreat_line[1]),
+            paths=(approach[0], lift_path, place_path, retreat_line[0]),
+            pieces=(approach[1], lift_pieces, place_pieces, retreat_line[1]),
             blends=(leave, enter),
             carry=sampled,
             poses=poses,
-            durations=durations,
+            durations={entry: rest + time for entry, time in approach_times.items()},
             low=chain.min(axis=0),
             high=chain.max(axis=0),
         )
