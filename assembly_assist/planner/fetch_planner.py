@@ -97,8 +97,10 @@ MAX_PAIRS = 12
 FOLLOW_ROWS = 128
 #: Margin (m) by which the carry waypoint keeps the part outside the person zones.
 ZONE_MARGIN = 0.02
-#: Longest place line (m) searched for a carry waypoint outside the person zones.
+#: Longest place line (m) searched for a carry waypoint outside the person zones, and the
+#: lengths tried at once (KNOT_SPACING / 2 apart), shortest first.
 MAX_APPROACH = 1.0
+ZONE_CHUNK = 8
 #: Carry waypoints (place lines) with candidates kept per slot and tray slot, shortest first:
 #: the shortest line is not always the fastest (one near a wrist singularity is slow); at
 #: the handover a second line gained nothing and doubled the cold planning time.
@@ -554,12 +556,15 @@ class FetchPlanner:
         lengths = np.arange(float(np.linalg.norm(approach)), MAX_APPROACH, KNOT_SPACING / 2)
         limit = (self.workcell.safety.person_radius + ZONE_MARGIN) ** 2
         for direction in approach_directions(approach):
-            points = point + lengths[:, None, None] * direction + hull  # (L, M, 3)
-            gaps = points[:, :, None] - self.zones
-            clear = (np.einsum('lmzk,lmzk->lmz', gaps, gaps) >= limit).all(axis=(1, 2))
-            if clear.any():
-                length = float(lengths[np.argmax(clear)])
-                offsets.append((length, len(offsets), length * direction))
+            for first in range(0, len(lengths), ZONE_CHUNK):  # the shortest clear is near
+                chunk = lengths[first : first + ZONE_CHUNK]
+                points = point + chunk[:, None, None] * direction + hull  # (L, M, 3)
+                gaps = points[:, :, None] - self.zones
+                clear = (np.einsum('lmzk,lmzk->lmz', gaps, gaps) >= limit).all(axis=(1, 2))
+                if clear.any():
+                    length = float(chunk[np.argmax(clear)])
+                    offsets.append((length, len(offsets), length * direction))
+                    break
         if not offsets:
             raise PlanningError(
                 f'no carry waypoint within {MAX_APPROACH} m of {point.round(3).tolist()} is '
@@ -575,18 +580,28 @@ class FetchPlanner:
     def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
 
-        At every sample, the tool point and the part's corners (8, 3, tool frame).
+        At every sample, the tool point and the part's corners (8, 3, tool frame); the corners
+        only over the stretch where the tool is within the part's reach of a zone (elsewhere
+        no point is in one: the speeds there are zero).
         """
         tools = kinematics.forward(self.arm, positions)
+        speeds = np.zeros(len(positions) - 1)
+        reach = self.workcell.safety.person_radius + np.linalg.norm(corners, axis=-1).max()
+        gaps = tools[:, None, :3, 3] - self.zones
+        close = np.einsum('nzk,nzk->nz', gaps, gaps).min(axis=1) <= (reach + 1e-6) ** 2
+        steps = np.flatnonzero(close[:-1] | close[1:])
+        if not len(steps):
+            return speeds
+        near = tools[steps[0] : steps[-1] + 2]
         points = np.concatenate(
             [
-                tools[:, None, :3, 3],
-                (tools[:, None, :3, :3] @ corners[None, :, :, None])[..., 0]
-                + tools[:, None, :3, 3],
+                near[:, None, :3, 3],
+                (near[:, None, :3, :3] @ corners[None, :, :, None])[..., 0] + near[:, None, :3, 3],
             ],
             axis=1,
         )
-        return self._zone_speeds(points)
+        speeds[steps[0] : steps[-1] + 1] = self._zone_speeds(points)
+        return speeds
 
     def _carry_samples(self, carry, start: np.ndarray, corners: np.ndarray):
         """The sampled carry, slowed only near the person, or None.

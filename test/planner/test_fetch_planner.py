@@ -622,3 +622,19 @@ def test_the_obstacles_of_a_task_are_those_of_its_cell():
     names = {task: [o.name for o in cell.safety.obstacles_of(task)] for task in cell.tasks}
     assert 'storage_rack' in names['shelf_game'] and 'storage_rack' not in names['bookcase']
     assert {'table', 'tray', 'person'} <= set(names['bookcase'])
+
+
+def test_the_carry_waypoints_candidates_are_solved_once_for_every_skip(planner, monkeypatch):
+    """A tray slot keeps PLACE_LINES serving waypoints: skip 1 takes the second one again."""
+    spec = planner.parts['shelf']
+    slot, tray = spec.slots[1], planner.workcell.tray[0].name
+    first = planner.candidates(planner.task, spec, slot, tray)
+    solved = []
+    original = planner._pair
+    monkeypatch.setattr(planner, '_pair', lambda *a: solved.append(a) or original(*a))
+    second = planner.candidates(planner.task, spec, slot, tray, skip=1)
+    shared = [c for c in second if any(c is d for d in first)]
+    assert shared and len(shared) < len(first)  # the second waypoint's, solved once
+    tail = first[len(first) - len(shared) :]
+    assert all(c is d for c, d in zip(second, tail))  # skip 1 starts with them
+    assert len(solved) < len(second)  # only the third waypoint's pairs were timed
