@@ -36,16 +36,20 @@ kinematics the lines (2 mm), the tilt of the carried part and the speeds near th
 Choosing: the grasp rotations times the IK branches of the grasp (random-restart IK), paired
 with the IK branches of the release poses of the same rotation (the part turned by the slot
 yaws' difference or half a turn more: a box is the same after half a turn), are the
-candidates of a slot and destination; the pairs nearest in carry time are timed and cached.
-A plan shifts each candidate by whole turns next to the start, adds the free segment from
-the actual start, and keeps the shortest total duration (sorted by a lower bound, so few
-free segments are timed); when the best fails validation, the next is tried.
+candidates of a slot and destination: of each carry waypoint the first MAX_PAIRS pairs, nearest
+in carry time, that pass (`ServedLine`), cached. A pair is timed only when a plan needs it:
+a plan shifts each candidate by whole turns next to the start, adds the free segment from
+the actual start, and keeps the shortest total duration, sorted by a lower bound (the free
+segment's, plus the fixed part's, or for a pair not timed yet its lines' and the carry's
+slowest joint at full speed), so few free segments and pairs are timed; when the best fails
+validation, the next is tried.
 Plain Python: no ROS imports here.
 """
 
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
@@ -168,6 +172,50 @@ class Candidate:
     high: np.ndarray
     samples: dict = field(default_factory=dict)  # sampled fixed part per entry speed, on use
     verdicts: dict = field(default_factory=dict)  # fixed part's per (entry speed, range rule)
+
+
+@dataclass(frozen=True, eq=False)
+class Pending:
+    """A pair of a grasp and a release branch not timed yet (`FetchPlanner._pending`).
+
+    paths: its approach line (as a Candidate's first path); low, high: each joint's
+    extremes over the chain; durations: lower bounds of the candidate's durations per
+    entry speed; time(): the Candidate, or None if the pair fails.
+    """
+
+    paths: tuple
+    low: np.ndarray
+    high: np.ndarray
+    durations: dict
+    time: Callable[[], Candidate | None]
+
+
+class ServedLine:
+    """A carry waypoint's candidates: the first MAX_PAIRS pairs (in _pairs order) that pass.
+
+    Timed on demand: timed holds the candidates timed so far, members the pairs among the
+    first MAX_PAIRS not timed yet, reserve the later pairs, in order: the first moves up
+    into members when a member fails.
+    """
+
+    def __init__(self, pairs: Iterator[Pending]):
+        """From the pairs that may pass (Pending), in _pairs order, made on demand."""
+        self.timed = []
+        self.reserve = pairs
+        self.members = list(itertools.islice(pairs, MAX_PAIRS))
+
+    def settle(self, pending: Pending) -> list:
+        """Time a member: the candidate, or the reserve pair moved up in its place, or []."""
+        self.members.remove(pending)
+        candidate = pending.time()
+        if candidate is not None:
+            self.timed.append(candidate)
+            return [candidate]
+        promoted = next(self.reserve, None)
+        if promoted is None:
+            return []
+        self.members.append(promoted)
+        return [promoted]
 
 
 @dataclass(frozen=True)
@@ -307,16 +355,29 @@ class FetchPlanner:
         raise_by: float = 0.0,
         skip: int = 0,
     ) -> list:
-        """The cached candidates of a slot and destination.
+        """The cached candidates of a slot and destination timed so far (`served_lines`)."""
+        lines = self.served_lines(task, part, slot, destination, raise_by, skip)
+        return [candidate for line in lines for candidate in line.timed]
+
+    def served_lines(
+        self,
+        task: str,
+        part: PartType,
+        slot: Slot,
+        destination: str,
+        raise_by: float = 0.0,
+        skip: int = 0,
+    ) -> list:
+        """The cached carry waypoints (ServedLine) of a slot and destination.
 
         raise_by: the carry raised by this (m); skip: the nearest carry waypoints with
-        candidates left out (the next ones taken instead). The carry waypoints' candidates
-        are solved once for every skip (`_served_lines`, cached under the key without skip).
+        candidates left out (the next ones taken instead). The carry waypoints are solved
+        once for every skip (`_served_lines`, cached under the key without skip).
         """
         key = (task, part.name, slot.name, destination, raise_by, skip)
         if key in self.cache:
             return self.cache[key]
-        lines = key[:-1]  # the serving carry waypoints' candidates so far, and the rest
+        lines = key[:-1]  # the serving carry waypoints so far, and the rest
         if lines not in self.cache:
             place = self.destinations[destination]
             self.cache[lines] = ([], self._served_lines(task, part, slot, place, raise_by))
@@ -330,15 +391,14 @@ class FetchPlanner:
             except PlanningError:
                 del self.cache[lines]  # solved again next time, as the first time
                 raise
-        kept = [candidate for found in served[skip:wanted] for candidate in found]
-        if not kept:
+        if not served[skip:wanted]:
             raise PlanningError(
                 f"slot '{slot.name}' of part '{part.name}' to {destination}: no IK branch "
                 'and rotation follows the whole chain (pre_grasp to retreat) within joint '
                 'limits, away from singularities and with the part upright'
             )
-        self.cache[key] = kept
-        return kept
+        self.cache[key] = served[skip:wanted]
+        return self.cache[key]
 
     def grasp_branches(self, task: str, part: PartType, slot: Slot) -> tuple:
         """Distinct valid IK solutions (B, 6) of a slot's grasp poses and their rotation index."""
@@ -456,18 +516,11 @@ class FetchPlanner:
         )
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
         release_side = {}  # the place and retreat lines per carry waypoint, branch and turns
-        for line, (s_place, place_targets) in enumerate(places):
-            if line == len(backs):
-                more = follow_lines(
-                    self.arm,
-                    [targets[:, ::-1] for _, targets in places[line : line + batch]],
-                    release_joints,
-                    settings,
-                )
-                backs, place_oks = backs + more[0], place_oks + more[1]
-            place_back, place_ok = backs[line], place_oks[line]
+        dwell = self.workcell.gripper.closing_time + destination.dwell
+
+        def line_pairs(line, place_back, place_ok, s_place, place_targets):
+            """A carry waypoint's pairs that may pass (Pending), in _pairs order, on demand."""
             carry_points = place_targets[:, 0]
-            found = []
             for g, b in self._pairs(
                 lift_joints[:, -1],
                 place_back[:, -1],
@@ -503,34 +556,40 @@ class FetchPlanner:
                             s_retreat, retreat_joints[b] + shift, retreat_targets[b], None, speed
                         ),
                     )
-                candidate = self._pair(
-                    grasp_side[g],
-                    release_side[key],
-                    corners[g],
-                    self.workcell.gripper.closing_time + destination.dwell,
-                    {
-                        'pre_grasp': pre[g],
-                        'grasp': grasps[g],
-                        'lift': lifted[g],
-                        'carry': carry_points[b],
-                        'release': releases[b],
-                        'retreat': retreat_targets[b, -1],
-                    },
+                poses = {
+                    'pre_grasp': pre[g],
+                    'grasp': grasps[g],
+                    'lift': lifted[g],
+                    'carry': carry_points[b],
+                    'release': releases[b],
+                    'retreat': retreat_targets[b, -1],
+                }
+                pending = self._pending(grasp_side[g], release_side[key], corners[g], dwell, poses)
+                if pending is not None:
+                    yield pending
+
+        for line, (s_place, place_targets) in enumerate(places):
+            if line == len(backs):
+                more = follow_lines(
+                    self.arm,
+                    [targets[:, ::-1] for _, targets in places[line : line + batch]],
+                    release_joints,
+                    settings,
                 )
-                if candidate is not None:
-                    found.append(candidate)
-                if len(found) == MAX_PAIRS:
-                    break
-            if found:
-                yield found
+                backs, place_oks = backs + more[0], place_oks + more[1]
+            place_back, place_ok = backs[line], place_oks[line]
+            served = ServedLine(line_pairs(line, place_back, place_ok, s_place, place_targets))
+            while not served.timed and served.members:
+                served.settle(served.members[0])  # the nearest pair that passes
+            if served.timed:
+                yield served
 
     def _pairs(self, lifts, carries, grasp_ok, release_ok, grasp_rotation, release_rotation):
         """(grasp, release) branch pairs worth timing.
 
         Per grasp branch the PAIRS_PER_GRASP release branches of its rotation nearest in time
         (slowest joint at full speed, whole turns aside) from its lift to their carry waypoint,
-        nearest first: the caller keeps the first MAX_PAIRS that pass (timing a pair costs
-        about 2 ms: this bounds a slot's first plan).
+        nearest first: the caller keeps the first MAX_PAIRS that pass (`ServedLine`).
         """
         pairs = []
         for g in np.flatnonzero(grasp_ok):
@@ -671,15 +730,16 @@ class FetchPlanner:
             timings = None
         return place, retreat, enter, timings
 
-    def _pair(self, grasp: tuple, release: tuple, corners, dwell: float, poses: dict):
-        """The candidate joining a grasp branch's lines to a release branch's, or None.
+    def _pending(self, grasp: tuple, release: tuple, corners, dwell: float, poses: dict):
+        """A pair of a grasp branch's lines and a release branch's, to time on demand, or None.
 
-        grasp: from _grasp_side; release: from _release_side, turned next to its lift.
+        grasp: from _grasp_side; release: from _release_side, turned next to its lift. None
+        when its chain leaves the joint limits or a line cannot be timed. The lower bound of
+        its duration per entry speed: its lines' and dwells' durations and the carry's
+        slowest joint at full speed (a sample period less, for the sampling's rounding).
         """
-        period = self.workcell.sample_period
-        approach, (lift_path, lift_pieces), leave, lift_timing, approach_times = grasp
-        (place_path, place_pieces), retreat_line, enter, timings = release
-        q_lift = lift_path.joints[-1]
+        approach, (lift_path, _), _, lift_timing, approach_times = grasp
+        (place_path, _), retreat_line, _, timings = release
         chain = np.concatenate(
             [approach[0].joints, lift_path.joints, place_path.joints, retreat_line[0].joints]
         )
@@ -687,6 +747,26 @@ class FetchPlanner:
             return None
         if lift_timing is None or timings is None or not approach_times:
             return None
+        travel = np.abs(place_path.joints[0] - lift_path.joints[-1]) / self.limits.velocity
+        carry = max(float(travel.max()) - self.workcell.sample_period, 0.0)
+        lines = lift_timing.duration + sum(t.duration for t in timings) + carry + dwell
+        return Pending(
+            paths=(approach[0],),
+            low=chain.min(axis=0),
+            high=chain.max(axis=0),
+            durations={entry: lines + time - 1e-9 for entry, time in approach_times.items()},
+            time=lambda: self._pair(grasp, release, corners, dwell, poses, chain),
+        )
+
+    def _pair(self, grasp: tuple, release: tuple, corners, dwell, poses, chain):
+        """The candidate joining a grasp branch's lines to a release branch's, or None.
+
+        grasp, release, chain: as _pending found them.
+        """
+        period = self.workcell.sample_period
+        approach, (lift_path, lift_pieces), leave, lift_timing, approach_times = grasp
+        (place_path, place_pieces), retreat_line, enter, timings = release
+        q_lift = lift_path.joints[-1]
 
         def blended_carry(limits):
             """The carry within limits, leaving the lift and entering the place at speed."""
@@ -979,30 +1059,43 @@ class FetchPlanner:
 
         Up to ASSEMBLY_TRIES in order of their total duration, each shifted by whole turns
         next to begin; a free segment is timed only when its lower bound (each joint's travel
-        at full speed, plus the fixed part) could beat the fastest timed so far.
+        at full speed, plus the fixed part) could beat the fastest timed so far, and so is a
+        pair not timed yet (a ServedLine member, by its lower bound): timed, it stays cached.
         """
-        candidates = self.candidates(self.task, spec, slot, destination, raise_by, skip)
-        shifts, valid = self._turns(candidates, begin)
-        pre = np.array([c.paths[0].joints[0] for c in candidates]) + shifts
-        bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=1)
-        options = [
-            (bounds[i] + fixed, k, candidates[i], shifts[i], entry)
-            for i in np.flatnonzero(valid)
-            for k, (entry, fixed) in enumerate(candidates[i].durations.items())
-        ]
-        options.sort(key=lambda option: option[:2])
-        timed, pending = [], enumerate(options)  # timed: a heap by total duration
-        upcoming = next(pending, None)
+        lines = self.served_lines(self.task, spec, slot, destination, raise_by, skip)
+        line_of = {id(p): line for line in lines for p in line.members}
+        options, count = [], itertools.count()  # options: a heap by lower bound
+
+        def offer(items: list) -> None:
+            """Push the options (one per entry speed) of candidates or pending pairs."""
+            if not items:
+                return
+            shifts, valid = self._turns(items, begin)
+            pre = np.array([c.paths[0].joints[0] for c in items]) + shifts
+            bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=1)
+            for i in np.flatnonzero(valid):
+                for k, (entry, fixed) in enumerate(items[i].durations.items()):
+                    option = (bounds[i] + fixed, k, next(count), items[i], shifts[i], entry)
+                    heapq.heappush(options, option)
+
+        offer([c for line in lines for c in line.timed + line.members])
+        timed, order = [], itertools.count()  # timed: a heap by total duration
         for _ in range(ASSEMBLY_TRIES):
-            while upcoming is not None and (not timed or upcoming[1][0] < timed[0][0]):
-                order, (_, _, candidate, shift, entry) = upcoming
-                upcoming = next(pending, None)
+            while options and (not timed or options[0][0] < timed[0][0]):
+                _, _, _, candidate, shift, entry = heapq.heappop(options)
+                if isinstance(candidate, Pending):
+                    line = line_of.pop(id(candidate), None)
+                    if line is not None:  # not timed by its other entry speed's option
+                        found = line.settle(candidate)
+                        line_of |= {id(p): line for p in found if isinstance(p, Pending)}
+                        offer(found)
+                    continue
                 try:
                     free = self._free_segment(begin, candidate, shift, entry)
                 except TrajectoryError:
                     continue
                 total = free.duration + candidate.durations[entry]
-                heapq.heappush(timed, (total, order, candidate, shift, entry, free))
+                heapq.heappush(timed, (total, next(order), candidate, shift, entry, free))
             if not timed:
                 return
             yield heapq.heappop(timed)[2:]

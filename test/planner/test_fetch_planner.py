@@ -638,3 +638,38 @@ def test_the_carry_waypoints_candidates_are_solved_once_for_every_skip(planner, 
     tail = first[len(first) - len(shared) :]
     assert all(c is d for c, d in zip(second, tail))  # skip 1 starts with them
     assert len(solved) < len(second)  # only the third waypoint's pairs were timed
+
+
+def fetch_or_error(planner, part, start, destination):
+    """The fetch's duration (s, to the microsecond), or the name of the error refusing it."""
+    try:
+        return round(planner.plan(part, start, slot=0, destination=destination).duration, 6)
+    except PlanningError as exc:
+        return type(exc).__name__
+
+
+def test_pairs_timed_on_demand_give_the_fetches_of_timing_every_pair():
+    """From home, chained, and random starts, to the handover and a tray slot."""
+    planner, every = FetchPlanner.from_files(), FetchPlanner.from_files()
+    part, tray = 'long_column', planner.workcell.tray[0].name
+    spec = planner.parts[part]
+    slot = spec.slots[0]
+    rng = np.random.default_rng(11)
+    starts = [None] + [
+        q
+        for q in kinematics.random_configurations(planner.arm, 12, rng)
+        if not kinematics.near_singular(q, 0.2)
+    ][:5]
+    for destination in ('handover', tray):
+        for skip in (0, 1):
+            for line in every.served_lines(every.task, spec, slot, destination, 0.0, skip):
+                while line.members:
+                    line.settle(line.members[0])
+        lazy = planner.served_lines(planner.task, spec, slot, destination)
+        assert any(line.members for line in lazy)  # some pairs are not timed from home
+        for start in starts:
+            expected = fetch_or_error(every, part, start, destination)
+            assert fetch_or_error(planner, part, start, destination) == expected
+        chained = every.plan(part, slot=0, destination=destination).positions[-1]
+        expected = fetch_or_error(every, part, chained, 'handover')
+        assert fetch_or_error(planner, part, chained, 'handover') == expected
