@@ -734,9 +734,10 @@ class FetchPlanner:
         """A pair of a grasp branch's lines and a release branch's, to time on demand, or None.
 
         grasp: from _grasp_side; release: from _release_side, turned next to its lift. None
-        when its chain leaves the joint limits or a line cannot be timed. The lower bound of
-        its duration per entry speed: its lines' and dwells' durations and the carry's
-        slowest joint at full speed (a sample period less, for the sampling's rounding).
+        when its chain leaves the joint limits, a line or the carry cannot be timed, or the
+        carry tilts the part too far (at TILT_SAMPLES samples). The lower bound of its
+        duration per entry speed: its lines' and dwells' durations and the carry's at full
+        limits (slowing it only makes it longer; a sample period less for the sampling).
         """
         approach, (lift_path, _), _, lift_timing, approach_times = grasp
         (place_path, _), retreat_line, _, timings = release
@@ -747,42 +748,8 @@ class FetchPlanner:
             return None
         if lift_timing is None or timings is None or not approach_times:
             return None
-        travel = np.abs(place_path.joints[0] - lift_path.joints[-1]) / self.limits.velocity
-        carry = max(float(travel.max()) - self.workcell.sample_period, 0.0)
-        lines = lift_timing.duration + sum(t.duration for t in timings) + carry + dwell
-        return Pending(
-            paths=(approach[0],),
-            low=chain.min(axis=0),
-            high=chain.max(axis=0),
-            durations={entry: lines + time - 1e-9 for entry, time in approach_times.items()},
-            time=lambda: self._pair(grasp, release, corners, dwell, poses, chain),
-        )
-
-    def _pair(self, grasp: tuple, release: tuple, corners, dwell, poses, chain):
-        """The candidate joining a grasp branch's lines to a release branch's, or None.
-
-        grasp, release, chain: as _pending found them.
-        """
-        period = self.workcell.sample_period
-        approach, (lift_path, lift_pieces), leave, lift_timing, approach_times = grasp
-        (place_path, place_pieces), retreat_line, enter, timings = release
-        q_lift = lift_path.joints[-1]
-
-        def blended_carry(limits):
-            """The carry within limits, leaving the lift and entering the place at speed."""
-            return segment(
-                q_lift,
-                place_path.joints[0],
-                limits,
-                period,
-                target_velocity=place_path.spline(0.0, 1) * enter,
-                target_acceleration=place_path.spline(0.0, 2) * enter**2,
-                current_velocity=lift_path.spline(lift_path.length, 1) * leave,
-                current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
-            )
-
         try:
-            carry = blended_carry(self.limits)
+            carry = self._blended_carry(grasp, release, self.limits)
         except TrajectoryError:
             return None
         times = np.linspace(0.0, carry.duration, TILT_SAMPLES)
@@ -790,6 +757,42 @@ class FetchPlanner:
         tools = kinematics.forward(self.arm, coarse)
         if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
             return None
+        least = max(carry.duration - self.workcell.sample_period, 0.0)
+        lines = lift_timing.duration + sum(t.duration for t in timings) + least + dwell
+        return Pending(
+            paths=(approach[0],),
+            low=chain.min(axis=0),
+            high=chain.max(axis=0),
+            durations={entry: lines + time - 1e-9 for entry, time in approach_times.items()},
+            time=lambda: self._pair(grasp, release, corners, dwell, poses, chain, carry),
+        )
+
+    def _blended_carry(self, grasp: tuple, release: tuple, limits: Limits):
+        """The carry within limits, leaving the lift and entering the place at their speeds."""
+        _, (lift_path, _), leave, _, _ = grasp
+        (place_path, _), _, enter, _ = release
+        return segment(
+            lift_path.joints[-1],
+            place_path.joints[0],
+            limits,
+            self.workcell.sample_period,
+            target_velocity=place_path.spline(0.0, 1) * enter,
+            target_acceleration=place_path.spline(0.0, 2) * enter**2,
+            current_velocity=lift_path.spline(lift_path.length, 1) * leave,
+            current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
+        )
+
+    def _pair(self, grasp: tuple, release: tuple, corners, dwell, poses, chain, carry):
+        """The candidate joining a grasp branch's lines to a release branch's, or None.
+
+        grasp, release, chain, carry: as _pending found them. The carry is slowed where the
+        part would move too fast near the person (`_carry_samples`), with softer limits or
+        slower as a whole if that breaks a joint limit.
+        """
+        period = self.workcell.sample_period
+        approach, (lift_path, lift_pieces), leave, lift_timing, approach_times = grasp
+        (place_path, place_pieces), retreat_line, enter, timings = release
+        q_lift = lift_path.joints[-1]
         softer = replace(
             self.limits,
             acceleration=self.limits.acceleration * SOFTER[0],
@@ -801,7 +804,7 @@ class FetchPlanner:
             if sampled is not None:
                 break
             try:
-                carry = blended_carry(limits)
+                carry = self._blended_carry(grasp, release, limits)
             except TrajectoryError:
                 return None  # the blends are too fast for a carry this slow
         else:
