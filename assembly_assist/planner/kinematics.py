@@ -251,10 +251,36 @@ def ik_candidates(arm: Arm, targets: np.ndarray, seeds: np.ndarray, settings: IK
 
 
 def _rotation_vectors(matrices: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3), angles in [0, pi]."""
-    shape = matrices.shape[:-2]
-    flat = Rotation.from_matrix(matrices.reshape(-1, 3, 3)).as_rotvec()
-    return flat.reshape(shape + (3,))
+    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3), angles in [0, pi].
+
+    Through the unit quaternion, from the largest of its four components (the best
+    conditioned), its real part made non-negative (scipy's from_matrix orthogonalizes the
+    matrices first, by an SVD that costs more than the whole IK step).
+    """
+    m = matrices
+    trace = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
+    squares = np.stack(  # 4 w^2, 4 x^2, 4 y^2, 4 z^2
+        [1.0 + trace] + [1.0 + 2.0 * m[..., i, i] - trace for i in range(3)], axis=-1
+    )
+    pairs = [(m[..., i, j], m[..., j, i]) for i, j in ((2, 1), (0, 2), (1, 0))]
+    wx, wy, wz = (a - b for a, b in pairs)  # 4 w x, 4 w y, 4 w z
+    yz, xz, xy = (a + b for a, b in pairs)  # 4 y z, 4 x z, 4 x y
+    rows = np.stack(  # row k: 4 q times its k-th component (w, x, y, z)
+        [
+            np.stack([squares[..., 0], wx, wy, wz], axis=-1),
+            np.stack([wx, squares[..., 1], xy, xz], axis=-1),
+            np.stack([wy, xy, squares[..., 2], yz], axis=-1),
+            np.stack([wz, xz, yz, squares[..., 3]], axis=-1),
+        ],
+        axis=-2,
+    )
+    best = np.argmax(squares, axis=-1)[..., None, None]
+    quaternion = np.take_along_axis(rows, best, axis=-2)[..., 0, :]
+    quaternion *= np.where(quaternion[..., :1] < 0.0, -1.0, 1.0)
+    sine = np.linalg.norm(quaternion[..., 1:], axis=-1)
+    angle = 2.0 * np.arctan2(sine, quaternion[..., 0])
+    scale = np.where(sine > 1e-12, angle / np.maximum(sine, 1e-300), 2.0 / quaternion[..., 0])
+    return quaternion[..., 1:] * scale[..., None]
 
 
 def select_solution(

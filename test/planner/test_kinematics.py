@@ -251,3 +251,19 @@ def test_follow_path_fails_a_path_into_a_wrist_singularity(arm):
     paths = np.array([joint_line(arm, HOME, folded, 15), joint_line(arm, HOME, HOME + 0.1, 15)])
     _, ok = kinematics.follow_path(arm, paths, np.array([HOME, HOME]), SETTINGS, 0.5)
     assert ok.tolist() == [False, True]
+
+
+def test_rotation_vectors_match_scipy_also_near_half_a_turn():
+    from scipy.spatial.transform import Rotation
+
+    rotations = Rotation.random(500, random_state=7)
+    assert np.allclose(
+        kinematics._rotation_vectors(rotations.as_matrix()), rotations.as_rotvec(), atol=1e-12
+    )
+    axes = np.random.default_rng(8).normal(size=(50, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    for angle in (math.pi, math.pi - 1e-9, 1e-9, 0.0):
+        turned = Rotation.from_rotvec(angle * axes).as_matrix()
+        found = kinematics._rotation_vectors(turned)
+        assert np.allclose(np.linalg.norm(found, axis=1), angle, atol=1e-12)
+        assert np.allclose(Rotation.from_rotvec(found).as_matrix(), turned, atol=1e-12)
