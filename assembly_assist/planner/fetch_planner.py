@@ -40,9 +40,9 @@ candidates of a slot and destination: of each carry waypoint the first MAX_PAIRS
 in carry time, that pass (`ServedLine`), cached. A pair is timed only when a plan needs it:
 a plan shifts each candidate by whole turns next to the start, adds the free segment from
 the actual start, and keeps the shortest total duration, sorted by a lower bound (the free
-segment's, plus the fixed part's, or for a pair not timed yet its lines' and the carry's
-slowest joint at full speed), so few free segments and pairs are timed; when the best fails
-validation, the next is tried.
+segment's, plus the fixed part's, or for a pair not timed yet its lines' and its carry's
+before any slowing near the person), so few free segments and pairs are timed; when the best
+fails validation, the next is tried.
 Plain Python: no ROS imports here.
 """
 
