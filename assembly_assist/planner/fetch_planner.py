@@ -36,16 +36,20 @@ kinematics the lines (2 mm), the tilt of the carried part and the speeds near th
 Choosing: the grasp rotations times the IK branches of the grasp (random-restart IK), paired
 with the IK branches of the release poses of the same rotation (the part turned by the slot
 yaws' difference or half a turn more: a box is the same after half a turn), are the
-candidates of a slot and destination; the pairs nearest in carry time are timed and cached.
-A plan shifts each candidate by whole turns next to the start, adds the free segment from
-the actual start, and keeps the shortest total duration (sorted by a lower bound, so few
-free segments are timed); when the best fails validation, the next is tried.
+candidates of a slot and destination: of each carry waypoint the first MAX_PAIRS pairs, nearest
+in carry time, that pass (`ServedLine`), cached. A pair is timed only when a plan needs it:
+a plan shifts each candidate by whole turns next to the start, adds the free segment from
+the actual start, and keeps the shortest total duration, sorted by a lower bound (the free
+segment's, plus the fixed part's, or for a pair not timed yet its lines' and its carry's
+before any slowing near the person), so few free segments and pairs are timed; when the best
+fails validation, the next is tried.
 Plain Python: no ROS imports here.
 """
 
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
@@ -92,10 +96,15 @@ MIN_PIECE = 0.06
 #: by much: the carry is the fetch's longest joint motion).
 PAIRS_PER_GRASP = 2
 MAX_PAIRS = 12
+#: Paths of dense IK solved in one batch: the place lines of the next carry waypoints are
+#: followed together up to about this many (below it numpy's per-call cost dominates).
+FOLLOW_ROWS = 128
 #: Margin (m) by which the carry waypoint keeps the part outside the person zones.
 ZONE_MARGIN = 0.02
-#: Longest place line (m) searched for a carry waypoint outside the person zones.
+#: Longest place line (m) searched for a carry waypoint outside the person zones, and the
+#: lengths tried at once (KNOT_SPACING / 2 apart), shortest first.
 MAX_APPROACH = 1.0
+ZONE_CHUNK = 8
 #: Carry waypoints (place lines) with candidates kept per slot and tray slot, shortest first:
 #: the shortest line is not always the fastest (one near a wrist singularity is slow); at
 #: the handover a second line gained nothing and doubled the cold planning time.
@@ -163,6 +172,50 @@ class Candidate:
     high: np.ndarray
     samples: dict = field(default_factory=dict)  # sampled fixed part per entry speed, on use
     verdicts: dict = field(default_factory=dict)  # fixed part's per (entry speed, range rule)
+
+
+@dataclass(frozen=True, eq=False)
+class Pending:
+    """A pair of a grasp and a release branch not timed yet (`FetchPlanner._pending`).
+
+    paths: its approach line (as a Candidate's first path); low, high: each joint's
+    extremes over the chain; durations: lower bounds of the candidate's durations per
+    entry speed; time(): the Candidate, or None if the pair fails.
+    """
+
+    paths: tuple
+    low: np.ndarray
+    high: np.ndarray
+    durations: dict
+    time: Callable[[], Candidate | None]
+
+
+class ServedLine:
+    """A carry waypoint's candidates: the first MAX_PAIRS pairs (in _pairs order) that pass.
+
+    Timed on demand: timed holds the candidates timed so far, members the pairs among the
+    first MAX_PAIRS not timed yet, reserve the later pairs, in order: the first moves up
+    into members when a member fails.
+    """
+
+    def __init__(self, pairs: Iterator[Pending]):
+        """From the pairs that may pass (Pending), in _pairs order, made on demand."""
+        self.timed = []
+        self.reserve = pairs
+        self.members = list(itertools.islice(pairs, MAX_PAIRS))
+
+    def settle(self, pending: Pending) -> list:
+        """Time a member: the candidate, or the reserve pair moved up in its place, or []."""
+        self.members.remove(pending)
+        candidate = pending.time()
+        if candidate is not None:
+            self.timed.append(candidate)
+            return [candidate]
+        promoted = next(self.reserve, None)
+        if promoted is None:
+            return []
+        self.members.append(promoted)
+        return [promoted]
 
 
 @dataclass(frozen=True)
@@ -302,16 +355,49 @@ class FetchPlanner:
         raise_by: float = 0.0,
         skip: int = 0,
     ) -> list:
-        """The cached candidates of a slot and destination.
+        """The cached candidates of a slot and destination timed so far (`served_lines`)."""
+        lines = self.served_lines(task, part, slot, destination, raise_by, skip)
+        return [candidate for line in lines for candidate in line.timed]
+
+    def served_lines(
+        self,
+        task: str,
+        part: PartType,
+        slot: Slot,
+        destination: str,
+        raise_by: float = 0.0,
+        skip: int = 0,
+    ) -> list:
+        """The cached carry waypoints (ServedLine) of a slot and destination.
 
         raise_by: the carry raised by this (m); skip: the nearest carry waypoints with
-        candidates left out (the next ones taken instead).
+        candidates left out (the next ones taken instead). The carry waypoints are solved
+        once for every skip (`_served_lines`, cached under the key without skip).
         """
         key = (task, part.name, slot.name, destination, raise_by, skip)
-        if key not in self.cache:
-            self.cache[key] = self._solve_candidates(
-                task, part, slot, self.destinations[destination], raise_by, skip
+        if key in self.cache:
+            return self.cache[key]
+        lines = key[:-1]  # the serving carry waypoints so far, and the rest
+        if lines not in self.cache:
+            place = self.destinations[destination]
+            self.cache[lines] = ([], self._served_lines(task, part, slot, place, raise_by))
+        served, more = self.cache[lines]
+        wanted = skip + (PLACE_LINES if self.destinations[destination].base else 1)
+        while len(served) < wanted:
+            try:
+                served.append(next(more))
+            except StopIteration:
+                break
+            except PlanningError:
+                del self.cache[lines]  # solved again next time, as the first time
+                raise
+        if not served[skip:wanted]:
+            raise PlanningError(
+                f"slot '{slot.name}' of part '{part.name}' to {destination}: no IK branch "
+                'and rotation follows the whole chain (pre_grasp to retreat) within joint '
+                'limits, away from singularities and with the part upright'
             )
+        self.cache[key] = served[skip:wanted]
         return self.cache[key]
 
     def grasp_branches(self, task: str, part: PartType, slot: Slot) -> tuple:
@@ -368,17 +454,17 @@ class FetchPlanner:
                     break
         return np.array(joints).reshape(-1, 6), np.array(index, dtype=int)
 
-    def _solve_candidates(
+    def _served_lines(
         self,
         task: str,
         part: PartType,
         slot: Slot,
         destination: Destination,
         raise_by: float,
-        skip: int = 0,
-    ) -> list:
-        """Pair every grasp branch with every release branch of the same tool rotation.
+    ) -> Iterator[list]:
+        """The candidates of each carry waypoint that has some, nearest first (a generator).
 
+        Each grasp branch is paired with the release branches of the same tool rotation.
         The approach and lift lines are followed from each grasp branch, the place and
         retreat lines from each release branch (random-restart IK of the release poses, the
         part turned by release_turns); the carry between lift and carry waypoints is a
@@ -389,15 +475,13 @@ class FetchPlanner:
         starts, rotation_index = self.grasp_branches(task, part, slot)
         grasps = grasp_poses(part, slot)[rotation_index]
         settings = self.workcell.ik
-        follow = kinematics.follow_path
         pre = translated(grasps, -part.approach_distance * grasps[:, :3, 2])
         s_approach, approach_targets = line_poses(pre, grasps)
-        approach_joints, approach_ok = follow(
-            self.arm, approach_targets[:, ::-1], starts, settings, MAX_KNOT_STEP
-        )
         lifted = translated(grasps, np.array([0.0, 0.0, part.lift_height + raise_by]))
         s_lift, lift_targets = line_poses(grasps, lifted)
-        lift_joints, lift_ok = follow(self.arm, lift_targets, starts, settings, MAX_KNOT_STEP)
+        (approach_joints, lift_joints), (approach_ok, lift_ok) = follow_lines(
+            self.arm, (approach_targets[:, ::-1], lift_targets), starts, settings
+        )
         grasp_ok = approach_ok & lift_ok
         # release poses: the grasp rotations present, each turned by every release turn
         rotations = sorted(set(rotation_index[grasp_ok].tolist()))
@@ -421,18 +505,22 @@ class FetchPlanner:
         s_retreat, retreat_targets = line_poses(
             releases, translated(releases, destination.retreat)
         )
-        retreat_joints, retreat_ok = follow(
-            self.arm, retreat_targets, release_joints, settings, MAX_KNOT_STEP
+        offsets = self._outside_zones(point, hull, destination.approach)
+        places = [line_poses(translated(releases, offset), releases) for offset in offsets]
+        batch = max(1, FOLLOW_ROWS // len(releases))  # place lines followed together
+        (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
+            self.arm,
+            [retreat_targets] + [targets[:, ::-1] for _, targets in places[:batch]],
+            release_joints,
+            settings,
         )
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
-        kept, served = [], 0
-        for offset in self._outside_zones(point, hull, destination.approach):
-            carry_points = translated(releases, offset)
-            s_place, place_targets = line_poses(carry_points, releases)
-            place_back, place_ok = follow(
-                self.arm, place_targets[:, ::-1], release_joints, settings, MAX_KNOT_STEP
-            )
-            found = []
+        release_side = {}  # the place and retreat lines per carry waypoint, branch and turns
+        dwell = self.workcell.gripper.closing_time + destination.dwell
+
+        def line_pairs(line, place_back, place_ok, s_place, place_targets):
+            """A carry waypoint's pairs that may pass (Pending), in _pairs order, on demand."""
+            carry_points = place_targets[:, 0]
             for g, b in self._pairs(
                 lift_joints[:, -1],
                 place_back[:, -1],
@@ -442,51 +530,66 @@ class FetchPlanner:
                 release_rotation,
             ):
                 if g not in grasp_side:
-                    grasp_side[g] = (
+                    grasp_side[g] = self._grasp_side(
                         self._line(
                             s_approach, approach_joints[g, ::-1], approach_targets[g], None, speed
                         ),
                         self._line(s_lift, lift_joints[g], lift_targets[g], corners[g], speed),
                     )
-                candidate = self._pair(
-                    *grasp_side[g],
-                    (s_place, place_back[b, ::-1], place_targets[b], corners[g]),
-                    (s_retreat, retreat_joints[b], retreat_targets[b]),
-                    speed,
-                    self.workcell.gripper.closing_time + destination.dwell,
-                    {
-                        'pre_grasp': pre[g],
-                        'grasp': grasps[g],
-                        'lift': lifted[g],
-                        'carry': carry_points[b],
-                        'release': releases[b],
-                        'retreat': retreat_targets[b, -1],
-                    },
+                shift = (
+                    kinematics.shift_turns(
+                        place_back[b, -1], lift_joints[g, -1], self.arm.lower, self.arm.upper
+                    )
+                    - place_back[b, -1]
                 )
-                if candidate is not None:
-                    found.append(candidate)
-                if len(found) == MAX_PAIRS:
-                    break
-            served += bool(found)
-            if served > skip:
-                kept += found
-            if served == skip + (PLACE_LINES if destination.base else 1):
-                break
-        if kept:
-            return kept
-        raise PlanningError(
-            f"slot '{slot.name}' of part '{part.name}' to {destination.name}: no IK branch "
-            'and rotation follows the whole chain (pre_grasp to retreat) within joint '
-            'limits, away from singularities and with the part upright'
-        )
+                key = (line, b, tuple(shift))  # the release's rotation is the grasp's
+                if key not in release_side:
+                    release_side[key] = self._release_side(
+                        self._line(
+                            s_place,
+                            place_back[b, ::-1] + shift,
+                            place_targets[b],
+                            corners[g],
+                            speed,
+                        ),
+                        self._line(
+                            s_retreat, retreat_joints[b] + shift, retreat_targets[b], None, speed
+                        ),
+                    )
+                poses = {
+                    'pre_grasp': pre[g],
+                    'grasp': grasps[g],
+                    'lift': lifted[g],
+                    'carry': carry_points[b],
+                    'release': releases[b],
+                    'retreat': retreat_targets[b, -1],
+                }
+                pending = self._pending(grasp_side[g], release_side[key], corners[g], dwell, poses)
+                if pending is not None:
+                    yield pending
+
+        for line, (s_place, place_targets) in enumerate(places):
+            if line == len(backs):
+                more = follow_lines(
+                    self.arm,
+                    [targets[:, ::-1] for _, targets in places[line : line + batch]],
+                    release_joints,
+                    settings,
+                )
+                backs, place_oks = backs + more[0], place_oks + more[1]
+            place_back, place_ok = backs[line], place_oks[line]
+            served = ServedLine(line_pairs(line, place_back, place_ok, s_place, place_targets))
+            while not served.timed and served.members:
+                served.settle(served.members[0])  # the nearest pair that passes
+            if served.timed:
+                yield served
 
     def _pairs(self, lifts, carries, grasp_ok, release_ok, grasp_rotation, release_rotation):
         """(grasp, release) branch pairs worth timing.
 
         Per grasp branch the PAIRS_PER_GRASP release branches of its rotation nearest in time
         (slowest joint at full speed, whole turns aside) from its lift to their carry waypoint,
-        nearest first: the caller keeps the first MAX_PAIRS that pass (timing a pair costs
-        about 2 ms: this bounds a slot's first plan).
+        nearest first: the caller keeps the first MAX_PAIRS that pass (`ServedLine`).
         """
         pairs = []
         for g in np.flatnonzero(grasp_ok):
@@ -512,12 +615,15 @@ class FetchPlanner:
         lengths = np.arange(float(np.linalg.norm(approach)), MAX_APPROACH, KNOT_SPACING / 2)
         limit = (self.workcell.safety.person_radius + ZONE_MARGIN) ** 2
         for direction in approach_directions(approach):
-            points = point + lengths[:, None, None] * direction + hull  # (L, M, 3)
-            gaps = points[:, :, None] - self.zones
-            clear = (np.einsum('lmzk,lmzk->lmz', gaps, gaps) >= limit).all(axis=(1, 2))
-            if clear.any():
-                length = float(lengths[np.argmax(clear)])
-                offsets.append((length, len(offsets), length * direction))
+            for first in range(0, len(lengths), ZONE_CHUNK):  # the shortest clear is near
+                chunk = lengths[first : first + ZONE_CHUNK]
+                points = point + chunk[:, None, None] * direction + hull  # (L, M, 3)
+                gaps = points[:, :, None] - self.zones
+                clear = (np.einsum('lmzk,lmzk->lmz', gaps, gaps) >= limit).all(axis=(1, 2))
+                if clear.any():
+                    length = float(chunk[np.argmax(clear)])
+                    offsets.append((length, len(offsets), length * direction))
+                    break
         if not offsets:
             raise PlanningError(
                 f'no carry waypoint within {MAX_APPROACH} m of {point.round(3).tolist()} is '
@@ -533,18 +639,28 @@ class FetchPlanner:
     def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
 
-        At every sample, the tool point and the part's corners (8, 3, tool frame).
+        At every sample, the tool point and the part's corners (8, 3, tool frame); the corners
+        only over the stretch where the tool is within the part's reach of a zone (elsewhere
+        no point is in one: the speeds there are zero).
         """
         tools = kinematics.forward(self.arm, positions)
+        speeds = np.zeros(len(positions) - 1)
+        reach = self.workcell.safety.person_radius + np.linalg.norm(corners, axis=-1).max()
+        gaps = tools[:, None, :3, 3] - self.zones
+        close = np.einsum('nzk,nzk->nz', gaps, gaps).min(axis=1) <= (reach + 1e-6) ** 2
+        steps = np.flatnonzero(close[:-1] | close[1:])
+        if not len(steps):
+            return speeds
+        near = tools[steps[0] : steps[-1] + 2]
         points = np.concatenate(
             [
-                tools[:, None, :3, 3],
-                (tools[:, None, :3, :3] @ corners[None, :, :, None])[..., 0]
-                + tools[:, None, :3, 3],
+                near[:, None, :3, 3],
+                (near[:, None, :3, :3] @ corners[None, :, :, None])[..., 0] + near[:, None, :3, 3],
             ],
             axis=1,
         )
-        return self._zone_speeds(points)
+        speeds[steps[0] : steps[-1] + 1] = self._zone_speeds(points)
+        return speeds
 
     def _carry_samples(self, carry, start: np.ndarray, corners: np.ndarray):
         """The sampled carry, slowed only near the person, or None.
@@ -577,49 +693,63 @@ class FetchPlanner:
         """A Cartesian line as (JointPath, pieces), the pieces capped near the person."""
         return JointPath.through(s, joints), self._pieces(s, poses, corners, speed, ())
 
-    def _pair(self, approach, lift, place, retreat, speed, dwell, poses):
-        """The candidate joining a grasp branch's lines to a release branch's, or None."""
+    def _grasp_side(self, approach: tuple, lift: tuple) -> tuple:
+        """A grasp branch's approach and lift lines, timed: the part of _pair they alone fix.
+
+        (approach, lift, leave speed, lift timing or None, approach duration per entry speed).
+        """
         period = self.workcell.sample_period
-        lift_path, lift_pieces = lift
-        q_lift = lift_path.joints[-1]
-        s_place, place_joints, place_targets, corners = place
-        shift = (
-            kinematics.shift_turns(place_joints[0], q_lift, self.arm.lower, self.arm.upper)
-            - place_joints[0]
-        )
-        place_path, place_pieces = self._line(
-            s_place, place_joints + shift, place_targets, corners, speed
-        )
-        s_retreat, retreat_joints, retreat_targets = retreat
-        retreat_line = self._line(s_retreat, retreat_joints + shift, retreat_targets, None, speed)
+        leave = self._entry_speed(*lift, at_end=True)
+        try:
+            timing = time_path(lift[0], list(lift[1]), self.limits, period, end_speed=leave)
+        except TrajectoryError:
+            timing = None
+        approach_times = {}
+        for entry in {0.0, self._entry_speed(*approach)}:
+            try:
+                approach_times[entry] = time_path(
+                    approach[0], list(approach[1]), self.limits, period, entry
+                ).duration
+            except TrajectoryError:
+                continue  # too short to stop from that speed
+        return approach, lift, leave, timing, approach_times
+
+    def _release_side(self, place: tuple, retreat: tuple) -> tuple:
+        """A release branch's place and retreat lines (turned next to a lift), timed.
+
+        (place, retreat, entry speed, their timings or None).
+        """
+        period = self.workcell.sample_period
+        enter = self._entry_speed(*place)
+        try:
+            timings = (
+                time_path(place[0], list(place[1]), self.limits, period, enter),
+                time_path(retreat[0], list(retreat[1]), self.limits, period),
+            )
+        except TrajectoryError:
+            timings = None
+        return place, retreat, enter, timings
+
+    def _pending(self, grasp: tuple, release: tuple, corners, dwell: float, poses: dict):
+        """A pair of a grasp branch's lines and a release branch's, to time on demand, or None.
+
+        grasp: from _grasp_side; release: from _release_side, turned next to its lift. None
+        when its chain leaves the joint limits, a line or the carry cannot be timed, or the
+        carry tilts the part too far (at TILT_SAMPLES samples). The lower bound of its
+        duration per entry speed: its lines' and dwells' durations and the carry's at full
+        limits (slowing it only makes it longer; a sample period less for the sampling).
+        """
+        approach, (lift_path, _), _, lift_timing, approach_times = grasp
+        (place_path, _), retreat_line, _, timings = release
         chain = np.concatenate(
             [approach[0].joints, lift_path.joints, place_path.joints, retreat_line[0].joints]
         )
         if not kinematics.within_limits(self.arm, chain).all():
             return None
-        leave = self._entry_speed(lift_path, lift_pieces, at_end=True)
-        enter = self._entry_speed(place_path, place_pieces)
-
-        def blended_carry(limits):
-            """The carry within limits, leaving the lift and entering the place at speed."""
-            return segment(
-                q_lift,
-                place_path.joints[0],
-                limits,
-                period,
-                target_velocity=place_path.spline(0.0, 1) * enter,
-                target_acceleration=place_path.spline(0.0, 2) * enter**2,
-                current_velocity=lift_path.spline(lift_path.length, 1) * leave,
-                current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
-            )
-
+        if lift_timing is None or timings is None or not approach_times:
+            return None
         try:
-            timed = [
-                time_path(lift_path, list(lift_pieces), self.limits, period, end_speed=leave),
-                time_path(place_path, list(place_pieces), self.limits, period, enter),
-                time_path(*retreat_line[:1], list(retreat_line[1]), self.limits, period),
-            ]
-            carry = blended_carry(self.limits)
+            carry = self._blended_carry(grasp, release, self.limits)
         except TrajectoryError:
             return None
         times = np.linspace(0.0, carry.duration, TILT_SAMPLES)
@@ -627,6 +757,42 @@ class FetchPlanner:
         tools = kinematics.forward(self.arm, coarse)
         if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
             return None
+        least = max(carry.duration - self.workcell.sample_period, 0.0)
+        lines = lift_timing.duration + sum(t.duration for t in timings) + least + dwell
+        return Pending(
+            paths=(approach[0],),
+            low=chain.min(axis=0),
+            high=chain.max(axis=0),
+            durations={entry: lines + time - 1e-9 for entry, time in approach_times.items()},
+            time=lambda: self._pair(grasp, release, corners, dwell, poses, chain, carry),
+        )
+
+    def _blended_carry(self, grasp: tuple, release: tuple, limits: Limits):
+        """The carry within limits, leaving the lift and entering the place at their speeds."""
+        _, (lift_path, _), leave, _, _ = grasp
+        (place_path, _), _, enter, _ = release
+        return segment(
+            lift_path.joints[-1],
+            place_path.joints[0],
+            limits,
+            self.workcell.sample_period,
+            target_velocity=place_path.spline(0.0, 1) * enter,
+            target_acceleration=place_path.spline(0.0, 2) * enter**2,
+            current_velocity=lift_path.spline(lift_path.length, 1) * leave,
+            current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
+        )
+
+    def _pair(self, grasp: tuple, release: tuple, corners, dwell, poses, chain, carry):
+        """The candidate joining a grasp branch's lines to a release branch's, or None.
+
+        grasp, release, chain, carry: as _pending found them. The carry is slowed where the
+        part would move too fast near the person (`_carry_samples`), with softer limits or
+        slower as a whole if that breaks a joint limit.
+        """
+        period = self.workcell.sample_period
+        approach, (lift_path, lift_pieces), leave, lift_timing, approach_times = grasp
+        (place_path, place_pieces), retreat_line, enter, timings = release
+        q_lift = lift_path.joints[-1]
         softer = replace(
             self.limits,
             acceleration=self.limits.acceleration * SOFTER[0],
@@ -634,38 +800,25 @@ class FetchPlanner:
         )
         tried = [softer] + [scaled(self.limits, SLOWER ** (k + 1)) for k in range(SLOWDOWNS)]
         for limits in tried:
-            sampled = self._carry_samples(carry, q_lift, place[3])
+            sampled = self._carry_samples(carry, q_lift, corners)
             if sampled is not None:
                 break
             try:
-                carry = blended_carry(limits)
+                carry = self._blended_carry(grasp, release, limits)
             except TrajectoryError:
                 return None  # the blends are too fast for a carry this slow
         else:
             return None
         sampled[0][-1] = place_path.joints[0]
+        timed = (lift_timing, *timings)
         rest = sum(t.duration for t in timed) + len(sampled[0]) * period + dwell
-        approach_path, approach_pieces = approach
-        durations = {}
-        for entry in {0.0, self._entry_speed(approach_path, approach_pieces)}:
-            try:
-                durations[entry] = (
-                    rest
-                    + time_path(
-                        approach_path, list(approach_pieces), self.limits, period, entry
-                    ).duration
-                )
-            except TrajectoryError:
-                continue  # too short to stop from that speed
-        if not durations:
-            return None
         return Candidate(
-            paths=(approach_path, lift_path, place_path, retreat_line[0]),
-            pieces=(approach_pieces, lift_pieces, place_pieces, retreat_line[1]),
+            paths=(approach[0], lift_path, place_path, retreat_line[0]),
+            pieces=(approach[1], lift_pieces, place_pieces, retreat_line[1]),
             blends=(leave, enter),
             carry=sampled,
             poses=poses,
-            durations=durations,
+            durations={entry: rest + time for entry, time in approach_times.items()},
             low=chain.min(axis=0),
             high=chain.max(axis=0),
         )
@@ -909,30 +1062,43 @@ class FetchPlanner:
 
         Up to ASSEMBLY_TRIES in order of their total duration, each shifted by whole turns
         next to begin; a free segment is timed only when its lower bound (each joint's travel
-        at full speed, plus the fixed part) could beat the fastest timed so far.
+        at full speed, plus the fixed part) could beat the fastest timed so far, and so is a
+        pair not timed yet (a ServedLine member, by its lower bound): timed, it stays cached.
         """
-        candidates = self.candidates(self.task, spec, slot, destination, raise_by, skip)
-        shifts, valid = self._turns(candidates, begin)
-        pre = np.array([c.paths[0].joints[0] for c in candidates]) + shifts
-        bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=1)
-        options = [
-            (bounds[i] + fixed, k, candidates[i], shifts[i], entry)
-            for i in np.flatnonzero(valid)
-            for k, (entry, fixed) in enumerate(candidates[i].durations.items())
-        ]
-        options.sort(key=lambda option: option[:2])
-        timed, pending = [], enumerate(options)  # timed: a heap by total duration
-        upcoming = next(pending, None)
+        lines = self.served_lines(self.task, spec, slot, destination, raise_by, skip)
+        line_of = {id(p): line for line in lines for p in line.members}
+        options, count = [], itertools.count()  # options: a heap by lower bound
+
+        def offer(items: list) -> None:
+            """Push the options (one per entry speed) of candidates or pending pairs."""
+            if not items:
+                return
+            shifts, valid = self._turns(items, begin)
+            pre = np.array([c.paths[0].joints[0] for c in items]) + shifts
+            bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=1)
+            for i in np.flatnonzero(valid):
+                for k, (entry, fixed) in enumerate(items[i].durations.items()):
+                    option = (bounds[i] + fixed, k, next(count), items[i], shifts[i], entry)
+                    heapq.heappush(options, option)
+
+        offer([c for line in lines for c in line.timed + line.members])
+        timed, order = [], itertools.count()  # timed: a heap by total duration
         for _ in range(ASSEMBLY_TRIES):
-            while upcoming is not None and (not timed or upcoming[1][0] < timed[0][0]):
-                order, (_, _, candidate, shift, entry) = upcoming
-                upcoming = next(pending, None)
+            while options and (not timed or options[0][0] < timed[0][0]):
+                _, _, _, candidate, shift, entry = heapq.heappop(options)
+                if isinstance(candidate, Pending):
+                    line = line_of.pop(id(candidate), None)
+                    if line is not None:  # not timed by its other entry speed's option
+                        found = line.settle(candidate)
+                        line_of |= {id(p): line for p in found if isinstance(p, Pending)}
+                        offer(found)
+                    continue
                 try:
                     free = self._free_segment(begin, candidate, shift, entry)
                 except TrajectoryError:
                     continue
                 total = free.duration + candidate.durations[entry]
-                heapq.heappush(timed, (total, order, candidate, shift, entry, free))
+                heapq.heappush(timed, (total, next(order), candidate, shift, entry, free))
             if not timed:
                 return
             yield heapq.heappop(timed)[2:]
@@ -1367,6 +1533,32 @@ def line_poses(starts: np.ndarray, ends: np.ndarray) -> tuple:
         ends[:, None, :3, 3] - starts[:, None, :3, 3]
     )
     return s, poses
+
+
+def follow_lines(arm, lines: Sequence, starts: np.ndarray, settings) -> tuple:
+    """Dense IK along several sets of lines from the same starts, in one batch.
+
+    lines: targets (C, K_i, 4, 4) per set, all from starts (C, 6); returns the joints
+    (C, K_i, 6) and whether each line was followed (C,) per set (`kinematics.follow_path`).
+    """
+    knots = [len(targets[0]) for targets in lines]
+    count, total = len(starts), max(knots)
+    padded = np.empty((len(lines) * count, total, 4, 4))
+    for i, targets in enumerate(lines):
+        padded[i * count : (i + 1) * count, : knots[i]] = targets
+        padded[i * count : (i + 1) * count, knots[i] :] = targets[:, -1:]
+    joints, ok = kinematics.follow_path(
+        arm,
+        padded,
+        np.tile(starts, (len(lines), 1)),
+        settings,
+        MAX_KNOT_STEP,
+        np.repeat(knots, count),
+    )
+    return (
+        [joints[i * count : (i + 1) * count, :k] for i, k in enumerate(knots)],
+        [ok[i * count : (i + 1) * count] for i in range(len(lines))],
+    )
 
 
 def release_turns(difference: float) -> np.ndarray:
