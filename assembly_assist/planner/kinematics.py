@@ -1,10 +1,10 @@
 """Kinematics of the Kinova Gen2 j2n6s300: URDF chain, FK, batched IK, whole-turn shifts, limits.
 
-Everything is float64. pytorch-kinematics (and torch) is imported lazily, when the URDF is
-loaded: it parses the chain. Forward kinematics, the Jacobian, the batched random-restart IK
-(pytorch-kinematics' PseudoInverseIK method) and the dense IK along Cartesian paths
-(`follow_path`) are our own numpy code on the joint origins it parsed (the same transforms,
-without torch's per-call overhead).
+Everything is float64. pytorch-kinematics (and torch) is imported lazily, on the first call
+that needs the chain, so that modules which only read configuration start quickly. It parses
+the URDF and runs the batched random-restart IK; forward kinematics, the Jacobian and the
+dense IK along Cartesian paths (`follow_path`) are our own numpy code on the joint origins it
+parsed (the same transforms, without torch's per-call overhead).
 """
 
 from __future__ import annotations
@@ -194,93 +194,27 @@ def near_singular(q, margin: float) -> np.ndarray:
     return (elbow < margin) | (wrist < margin)
 
 
-#: Damping of the random-restart IK's steps: lambda^2 plus this times the squared pose error
-#: (Levenberg-Marquardt; pytorch-kinematics' PseudoInverseIK defaults, whose solve this is).
-IK_REGULARIZATION = 1e-9
-IK_LM_DAMPING = 0.1
-#: Iterations without a smaller error after which a target's restarts are given up ("any").
-IK_PATIENCE = 2
-
-
 def ik_candidates(arm: Arm, targets: np.ndarray, seeds: np.ndarray, settings: IKSettings) -> tuple:
     """Raw batched IK: solutions (T, S, 6) for targets (T, 4, 4) from seeds (S, 6); converged.
 
-    Damped least squares from every seed at once, the rotation error as a rotation vector;
-    pytorch-kinematics' PseudoInverseIK solve (early stopping when any restart of a target
-    converged or any stopped improving) in our numpy kinematics, without torch's per-call
-    cost. A restart keeps its first converged joints.
+    pytorch-kinematics' PseudoInverseIK from every seed at once, stopping early when any
+    restart of a target converged.
     """
-    targets = np.asarray(targets, dtype=np.float64)
-    count, restarts = len(targets), len(seeds)
-    q = np.tile(np.asarray(seeds, dtype=np.float64), (count, 1, 1))
-    solutions = q.copy()
-    converged = np.zeros((count, restarts), dtype=bool)
-    remaining = np.ones(count, dtype=bool)
-    best, stalled, last = None, None, False
-    regularization = IK_REGULARIZATION * np.eye(6)
-    for k in range(settings.iterations + 1):
-        matrix, tool = jacobian(arm, q)
-        error = np.concatenate(
-            [
-                targets[:, None, :3, 3] - tool[..., :3, 3],
-                _rotation_vectors(targets[:, None, :3, :3] @ tool[..., :3, :3].swapaxes(-1, -2)),
-            ],
-            axis=-1,
-        )
-        done = (np.linalg.norm(error[..., :3], axis=-1) < settings.position_tolerance) & (
-            np.linalg.norm(error[..., 3:], axis=-1) < settings.rotation_tolerance
-        )
-        solutions = np.where(converged[..., None], solutions, q)
-        converged |= done
-        remaining &= ~done.any(axis=1)
-        size = np.linalg.norm(error, axis=-1)
-        if best is None:
-            best, stalled = size, np.zeros(size.shape, dtype=int)
-        else:
-            improved = size < best
-            best = np.where(improved, size, best)
-            stalled = np.where(improved, 0, stalled + 1)
-            remaining &= (stalled <= IK_PATIENCE).any(axis=1)
-        if last or k == settings.iterations:
-            break
-        last = not remaining.any()  # one more step, judged like the others
-        damping = regularization + IK_LM_DAMPING * (size**2)[..., None, None] * np.eye(6)
-        square = matrix @ matrix.swapaxes(-1, -2) + damping
-        q = q + (matrix.swapaxes(-1, -2) @ np.linalg.solve(square, error[..., None]))[..., 0]
-    return solutions, converged
+    import pytorch_kinematics as pk
+    import torch
 
-
-def _rotation_vectors(matrices: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3), angles in [0, pi].
-
-    Through the unit quaternion, from the largest of its four components (the best
-    conditioned), its real part made non-negative (scipy's from_matrix orthogonalizes the
-    matrices first, by an SVD that costs more than the whole IK step).
-    """
-    m = matrices
-    trace = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
-    squares = np.stack(  # 4 w^2, 4 x^2, 4 y^2, 4 z^2
-        [1.0 + trace] + [1.0 + 2.0 * m[..., i, i] - trace for i in range(3)], axis=-1
+    solver = pk.PseudoInverseIK(
+        arm.chain,
+        retry_configs=torch.from_numpy(np.ascontiguousarray(seeds, dtype=np.float64)),
+        max_iterations=settings.iterations,
+        pos_tolerance=settings.position_tolerance,
+        rot_tolerance=settings.rotation_tolerance,
+        enforce_joint_limits=False,  # its turn shifting ignores the seed: done in select_solution
+        early_stopping_any_converged=True,
     )
-    pairs = [(m[..., i, j], m[..., j, i]) for i, j in ((2, 1), (0, 2), (1, 0))]
-    wx, wy, wz = (a - b for a, b in pairs)  # 4 w x, 4 w y, 4 w z
-    yz, xz, xy = (a + b for a, b in pairs)  # 4 y z, 4 x z, 4 x y
-    rows = np.stack(  # row k: 4 q times its k-th component (w, x, y, z)
-        [
-            np.stack([squares[..., 0], wx, wy, wz], axis=-1),
-            np.stack([wx, squares[..., 1], xy, xz], axis=-1),
-            np.stack([wy, xy, squares[..., 2], yz], axis=-1),
-            np.stack([wz, xz, yz, squares[..., 3]], axis=-1),
-        ],
-        axis=-2,
-    )
-    best = np.argmax(squares, axis=-1)[..., None, None]
-    quaternion = np.take_along_axis(rows, best, axis=-2)[..., 0, :]
-    quaternion *= np.where(quaternion[..., :1] < 0.0, -1.0, 1.0)
-    sine = np.linalg.norm(quaternion[..., 1:], axis=-1)
-    angle = 2.0 * np.arctan2(sine, quaternion[..., 0])
-    scale = np.where(sine > 1e-12, angle / np.maximum(sine, 1e-300), 2.0 / quaternion[..., 0])
-    return quaternion[..., 1:] * scale[..., None]
+    goal = torch.from_numpy(np.ascontiguousarray(targets, dtype=np.float64))
+    result = solver.solve(pk.Transform3d(matrix=goal, dtype=torch.float64))
+    return result.solutions.numpy(), result.converged.numpy()
 
 
 def select_solution(

@@ -196,30 +196,6 @@ def test_ik_of_an_unreachable_pose_fails(arm):
         kinematics.solve_ik(arm, far[None], HOME, restarts, SETTINGS)
 
 
-def test_batched_ik_matches_pytorch_kinematics_pseudo_inverse_ik(arm):
-    import pytorch_kinematics as pk
-    import torch
-
-    rng = np.random.default_rng(6)
-    seeds = np.vstack([HOME[None], kinematics.random_configurations(arm, 8, rng)])
-    targets = kinematics.forward(arm, kinematics.random_configurations(arm, 6, rng))
-    solver = pk.PseudoInverseIK(
-        arm.chain,
-        retry_configs=torch.from_numpy(seeds),
-        max_iterations=SETTINGS.iterations,
-        pos_tolerance=SETTINGS.position_tolerance,
-        rot_tolerance=SETTINGS.rotation_tolerance,
-        enforce_joint_limits=False,
-        early_stopping_any_converged=True,
-    )
-    expected = solver.solve(pk.Transform3d(matrix=torch.from_numpy(targets), dtype=torch.float64))
-    solutions, converged = kinematics.ik_candidates(arm, targets, seeds, SETTINGS)
-    assert converged.any()
-    assert np.array_equal(converged, expected.converged.numpy())
-    # pytorch-kinematics builds its joint origins in float32, then casts
-    assert np.allclose(solutions, expected.solutions.numpy(), atol=1e-5)
-
-
 def joint_line(arm, first, last, knots):
     """Tool poses (knots, 4, 4) along the straight joint-space line from first to last."""
     share = np.linspace(0.0, 1.0, knots)[:, None]
@@ -251,19 +227,3 @@ def test_follow_path_fails_a_path_into_a_wrist_singularity(arm):
     paths = np.array([joint_line(arm, HOME, folded, 15), joint_line(arm, HOME, HOME + 0.1, 15)])
     _, ok = kinematics.follow_path(arm, paths, np.array([HOME, HOME]), SETTINGS, 0.5)
     assert ok.tolist() == [False, True]
-
-
-def test_rotation_vectors_match_scipy_also_near_half_a_turn():
-    from scipy.spatial.transform import Rotation
-
-    rotations = Rotation.random(500, random_state=7)
-    assert np.allclose(
-        kinematics._rotation_vectors(rotations.as_matrix()), rotations.as_rotvec(), atol=1e-12
-    )
-    axes = np.random.default_rng(8).normal(size=(50, 3))
-    axes /= np.linalg.norm(axes, axis=1)[:, None]
-    for angle in (math.pi, math.pi - 1e-9, 1e-9, 0.0):
-        turned = Rotation.from_rotvec(angle * axes).as_matrix()
-        found = kinematics._rotation_vectors(turned)
-        assert np.allclose(np.linalg.norm(found, axis=1), angle, atol=1e-12)
-        assert np.allclose(Rotation.from_rotvec(found).as_matrix(), turned, atol=1e-12)
