@@ -369,7 +369,8 @@ def simulate(task, demos, methods, times, timing, horizon=DEFAULT_HORIZON, seed=
     horizon : int
         H, the predicted steps the scheduler sees (at least 1).
     seed : int
-        Seeds the predictors' tie-breaks: the same seed gives the same report.
+        Seeds the predictors' tie-breaks: the same seed gives the same report, and a method
+        the same results whichever other methods run with it.
     options : dict, optional
         Model options (``method.model.train``).
     min_probability : float
@@ -415,12 +416,13 @@ def simulate(task, demos, methods, times, timing, horizon=DEFAULT_HORIZON, seed=
             index = build_index(model)
             predictors = {m: make_predictor(model, m, index) for m in learned}
         performances = [performance_of(d.tokens, task, options) for d in held_out]
-        for number, method in enumerate(methods):
+        for method in methods:
             results = []
             for performance in performances:
                 predictor = (OraclePredictor(performance) if method == ORACLE
                              else predictors.get(method))
-                rng = random.Random(seed * 1_000_003 + fold * 1009 + number)
+                # a stream of its own per seed, user and method: the same whatever else runs
+                rng = random.Random(f'{seed}/{fold}/{method}')
                 session = Session(task, performance, predictor, times, timing, horizon, rng,
                                   min_probability, robot=method != NO_ROBOT)
                 results.append(session.run())

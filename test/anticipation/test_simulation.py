@@ -160,6 +160,15 @@ def test_the_report_is_the_same_for_the_same_seed(fake_predictors):
     assert run[0]['methods']['oracle'] == run[2]['methods']['oracle']
 
 
+def test_a_methods_results_do_not_depend_on_the_other_methods_run(fake_predictors):
+    times = ConstantFetchTimes(1.0)
+    alone = simulate(TASK, DEMOS, ['two-stage'], times, TIMING, 2, 3, progress=False)[0]
+    among = simulate(TASK, DEMOS, ['none', 'markov', 'oracle', 'two-stage'], times, TIMING, 2, 3,
+                     progress=False)[0]
+    assert among['methods']['two-stage'] == alone['methods']['two-stage']
+    assert among['methods']['markov'] != alone['methods']['two-stage']
+
+
 def test_the_report_has_every_measure_per_user_and_the_tests_against_none(fake_predictors):
     report, timelines = simulate(TASK, DEMOS, ['none', 'reactive', 'markov', 'oracle'],
                                  ConstantFetchTimes(0.0), TIMING, 2, progress=False,
