@@ -128,11 +128,17 @@ def test_flood_keeps_the_node_up_bounded_and_its_bag_right(start_node, probe, mo
     # a topic's burst is counted when that publisher's next message arrives: send one on each.
     probe.publish('primary_action_topic', 'bogus')
     probe.publish('secondary_action_topic', 'y' * 1000)
-    assert settle(probe), 'the node was still busy after the last two messages'
+
+    def accounted():
+        status = probe.statuses[-1]
+        return int(status['rejected']) + int(status['lost'])
+
+    # Every message of the flood is rejected or counted lost: nothing is dropped silently (a
+    # loaded machine may still be working through the queue when the statuses pause).
+    probe.spin_until(lambda: accounted() >= 10000 + 2, 60)
     assert node.proc.poll() is None
     assert node.rss_kb() - rss_before < 30_000, 'memory grew under the flood'
     last = {k: int(v) for k, v in probe.statuses[-1].items() if k.startswith('rejected_')}
-    # Every message of the flood is rejected or counted lost: nothing is dropped silently.
     lost = int(probe.statuses[-1]['lost'])
     assert sum(last.values()) == int(probe.statuses[-1]['rejected'])
     assert sum(last.values()) + lost == 10000 + 2, (last, lost)
