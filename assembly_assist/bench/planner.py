@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -117,7 +118,7 @@ def jerk_limited_bound(trajectory: FetchTrajectory, limits: Limits) -> float:
 def joint_limits(limits: Limits, joint: int) -> Limits:
     """The limits of one joint, as a one-joint Limits."""
     return Limits(
-        *(np.atleast_1d(getattr(limits, name)[joint]) for name in Limits.__dataclass_fields__)
+        *(np.atleast_1d(getattr(limits, f.name)[joint]) for f in dataclasses.fields(Limits))
     )
 
 

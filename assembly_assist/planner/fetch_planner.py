@@ -53,6 +53,7 @@ import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -172,6 +173,34 @@ class Candidate:
     high: np.ndarray
     samples: dict = field(default_factory=dict)  # sampled fixed part per entry speed, on use
     verdicts: dict = field(default_factory=dict)  # fixed part's per (entry speed, range rule)
+
+
+class GraspSide(NamedTuple):
+    """A grasp branch's approach and lift lines, timed (`FetchPlanner._grasp_side`).
+
+    approach, lift: (JointPath, pieces); leave: the tool speed leaving the lift (m/s);
+    lift_timing: its PathTiming, None if it cannot be timed; approach_times: the approach's
+    duration (s) per entry speed it can be timed from.
+    """
+
+    approach: tuple
+    lift: tuple
+    leave: float
+    lift_timing: object
+    approach_times: dict
+
+
+class ReleaseSide(NamedTuple):
+    """A release branch's place and retreat lines, timed (`FetchPlanner._release_side`).
+
+    place, retreat: (JointPath, pieces); enter: the tool speed entering the place line
+    (m/s); timings: their PathTimings, None if either cannot be timed.
+    """
+
+    place: tuple
+    retreat: tuple
+    enter: float
+    timings: tuple | None
 
 
 @dataclass(frozen=True, eq=False)
@@ -631,11 +660,6 @@ class FetchPlanner:
             )
         return [offset for _, _, offset in sorted(offsets, key=lambda o: o[:2])]
 
-    def _clear_of_zones(self, points: np.ndarray) -> bool:
-        """Whether points (..., 3) keep ZONE_MARGIN outside every person zone."""
-        distance = np.linalg.norm(points[..., None, :] - self.zones, axis=-1)
-        return bool(distance.min() >= self.workcell.safety.person_radius + ZONE_MARGIN)
-
     def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
 
@@ -693,11 +717,8 @@ class FetchPlanner:
         """A Cartesian line as (JointPath, pieces), the pieces capped near the person."""
         return JointPath.through(s, joints), self._pieces(s, poses, corners, speed, ())
 
-    def _grasp_side(self, approach: tuple, lift: tuple) -> tuple:
-        """A grasp branch's approach and lift lines, timed: the part of _pair they alone fix.
-
-        (approach, lift, leave speed, lift timing or None, approach duration per entry speed).
-        """
+    def _grasp_side(self, approach: tuple, lift: tuple) -> GraspSide:
+        """A grasp branch's approach and lift lines, timed: the part of _pair they alone fix."""
         period = self.workcell.sample_period
         leave = self._entry_speed(*lift, at_end=True)
         try:
@@ -712,13 +733,10 @@ class FetchPlanner:
                 ).duration
             except TrajectoryError:
                 continue  # too short to stop from that speed
-        return approach, lift, leave, timing, approach_times
+        return GraspSide(approach, lift, leave, timing, approach_times)
 
-    def _release_side(self, place: tuple, retreat: tuple) -> tuple:
-        """A release branch's place and retreat lines (turned next to a lift), timed.
-
-        (place, retreat, entry speed, their timings or None).
-        """
+    def _release_side(self, place: tuple, retreat: tuple) -> ReleaseSide:
+        """A release branch's place and retreat lines (turned next to a lift), timed."""
         period = self.workcell.sample_period
         enter = self._entry_speed(*place)
         try:
@@ -728,9 +746,11 @@ class FetchPlanner:
             )
         except TrajectoryError:
             timings = None
-        return place, retreat, enter, timings
+        return ReleaseSide(place, retreat, enter, timings)
 
-    def _pending(self, grasp: tuple, release: tuple, corners, dwell: float, poses: dict):
+    def _pending(
+        self, grasp: GraspSide, release: ReleaseSide, corners, dwell: float, poses: dict
+    ):
         """A pair of a grasp branch's lines and a release branch's, to time on demand, or None.
 
         grasp: from _grasp_side; release: from _release_side, turned next to its lift. None
@@ -739,14 +759,11 @@ class FetchPlanner:
         duration per entry speed: its lines' and dwells' durations and the carry's at full
         limits (slowing it only makes it longer; a sample period less for the sampling).
         """
-        approach, (lift_path, _), _, lift_timing, approach_times = grasp
-        (place_path, _), retreat_line, _, timings = release
-        chain = np.concatenate(
-            [approach[0].joints, lift_path.joints, place_path.joints, retreat_line[0].joints]
-        )
+        lines = (grasp.approach, grasp.lift, release.place, release.retreat)
+        chain = np.concatenate([path.joints for path, _ in lines])
         if not kinematics.within_limits(self.arm, chain).all():
             return None
-        if lift_timing is None or timings is None or not approach_times:
+        if grasp.lift_timing is None or release.timings is None or not grasp.approach_times:
             return None
         try:
             carry = self._blended_carry(grasp, release, self.limits)
@@ -758,19 +775,23 @@ class FetchPlanner:
         if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
             return None
         least = max(carry.duration - self.workcell.sample_period, 0.0)
-        lines = lift_timing.duration + sum(t.duration for t in timings) + least + dwell
+        timed = grasp.lift_timing.duration + sum(t.duration for t in release.timings)
+        bounds = chain.min(axis=0), chain.max(axis=0)
         return Pending(
-            paths=(approach[0],),
-            low=chain.min(axis=0),
-            high=chain.max(axis=0),
-            durations={entry: lines + time - 1e-9 for entry, time in approach_times.items()},
-            time=lambda: self._pair(grasp, release, corners, dwell, poses, chain, carry),
+            paths=(grasp.approach[0],),
+            low=bounds[0],
+            high=bounds[1],
+            durations={
+                entry: timed + least + dwell + time - 1e-9
+                for entry, time in grasp.approach_times.items()
+            },
+            time=lambda: self._pair(grasp, release, corners, dwell, poses, bounds, carry),
         )
 
-    def _blended_carry(self, grasp: tuple, release: tuple, limits: Limits):
+    def _blended_carry(self, grasp: GraspSide, release: ReleaseSide, limits: Limits):
         """The carry within limits, leaving the lift and entering the place at their speeds."""
-        _, (lift_path, _), leave, _, _ = grasp
-        (place_path, _), _, enter, _ = release
+        (lift_path, _), (place_path, _) = grasp.lift, release.place
+        leave, enter = grasp.leave, release.enter
         return segment(
             lift_path.joints[-1],
             place_path.joints[0],
@@ -782,17 +803,19 @@ class FetchPlanner:
             current_acceleration=lift_path.spline(lift_path.length, 2) * leave**2,
         )
 
-    def _pair(self, grasp: tuple, release: tuple, corners, dwell, poses, chain, carry):
+    def _pair(
+        self, grasp: GraspSide, release: ReleaseSide, corners, dwell, poses, bounds, carry
+    ):
         """The candidate joining a grasp branch's lines to a release branch's, or None.
 
-        grasp, release, chain, carry: as _pending found them. The carry is slowed where the
+        grasp, release, carry: as _pending found them; bounds: each joint's (low, high) over
+        the chain. The carry is slowed where the
         part would move too fast near the person (`_carry_samples`), with softer limits or
         slower as a whole if that breaks a joint limit.
         """
         period = self.workcell.sample_period
-        approach, (lift_path, lift_pieces), leave, lift_timing, approach_times = grasp
-        (place_path, place_pieces), retreat_line, enter, timings = release
-        q_lift = lift_path.joints[-1]
+        lines = (grasp.approach, grasp.lift, release.place, release.retreat)
+        q_lift = grasp.lift[0].joints[-1]
         softer = replace(
             self.limits,
             acceleration=self.limits.acceleration * SOFTER[0],
@@ -809,18 +832,18 @@ class FetchPlanner:
                 return None  # the blends are too fast for a carry this slow
         else:
             return None
-        sampled[0][-1] = place_path.joints[0]
-        timed = (lift_timing, *timings)
+        sampled[0][-1] = release.place[0].joints[0]
+        timed = (grasp.lift_timing, *release.timings)
         rest = sum(t.duration for t in timed) + len(sampled[0]) * period + dwell
         return Candidate(
-            paths=(approach[0], lift_path, place_path, retreat_line[0]),
-            pieces=(approach[1], lift_pieces, place_pieces, retreat_line[1]),
-            blends=(leave, enter),
+            paths=tuple(path for path, _ in lines),
+            pieces=tuple(pieces for _, pieces in lines),
+            blends=(grasp.leave, release.enter),
             carry=sampled,
             poses=poses,
-            durations={entry: rest + time for entry, time in approach_times.items()},
-            low=chain.min(axis=0),
-            high=chain.max(axis=0),
+            durations={entry: rest + time for entry, time in grasp.approach_times.items()},
+            low=bounds[0],
+            high=bounds[1],
         )
 
     def _pieces(
