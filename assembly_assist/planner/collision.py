@@ -160,18 +160,8 @@ class ArmModel:
 
     def link_poses(self, q) -> dict:
         """Poses (M, 4, 4) in the base frame of every link for arm joints q (M, 6)."""
-        q = np.asarray(q, dtype=np.float64)
-        poses = {self.root: np.broadcast_to(np.eye(4), (len(q), 4, 4))}
-        arm_index = {name: i for i, name in enumerate(JOINT_NAMES)}
-        for joint in self.joints:
-            if joint.name in arm_index:
-                turned = joint.origin @ _turn(joint.axis, q[:, arm_index[joint.name]])
-            elif joint.kind != 'fixed':  # a finger, at FINGER_ANGLE
-                turned = joint.origin @ _turn(joint.axis, np.array([FINGER_ANGLE]))[0]
-            else:
-                turned = joint.origin
-            poses[joint.child] = poses[joint.parent] @ turned
-        return poses
+        frames = self.arm_frames(q)
+        return {link: frames[:, frame] @ pose for link, (frame, pose) in self.placements.items()}
 
     @cached_property
     def placements(self) -> dict:
@@ -207,7 +197,8 @@ class ArmModel:
     def arm_frames(self, q) -> np.ndarray:
         """Poses (M, 7, 4, 4) of the root and of the links each arm joint turns, at q (M, 6).
 
-        The same poses as link_poses, in one pass over the arm's joints.
+        One pass over the arm's joints; every other link is a constant pose in one of these
+        frames (placements).
         """
         q = np.asarray(q, dtype=np.float64)
         frames = np.empty((len(q), len(JOINT_NAMES) + 1, 4, 4))

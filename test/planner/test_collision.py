@@ -119,10 +119,26 @@ def test_our_forward_kinematics_places_the_tool_as_the_planner_does(shelf_planne
     )
 
 
+def tree_walk(model, q):
+    """Every link's pose by walking the joint tree from the root, joint by joint."""
+    poses = {model.root: np.broadcast_to(np.eye(4), (len(q), 4, 4))}
+    for joint in model.joints:
+        if joint.name in kinematics.JOINT_NAMES:
+            angle = q[:, kinematics.JOINT_NAMES.index(joint.name)]
+        else:
+            angle = np.array([collision.FINGER_ANGLE if joint.kind != 'fixed' else 0.0])
+        turned = joint.origin @ collision._turn(joint.axis, angle)
+        poses[joint.child] = poses[joint.parent] @ turned
+    return poses
+
+
 def test_bodies_are_placed_as_the_joint_tree_places_their_links(checker, fetch):
     bodies, _, _ = checker.scene(fetch)
     q = kinematics.random_configurations(kinematics.load_arm(URDF), 30, np.random.default_rng(6))
-    links = checker.model.link_poses(q)
+    links = tree_walk(checker.model, q)
+    placed = checker.model.link_poses(q)
+    assert set(placed) == set(links)
+    assert all(np.allclose(placed[link], links[link], atol=1e-12) for link in links)
     fixed = np.eye(4)[None].repeat(30, axis=0)
     expected = np.stack(
         [(links[b.link] if b.link else fixed) @ b.shape.origin for b in bodies], axis=1
