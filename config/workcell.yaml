@@ -15,7 +15,10 @@
 # tool pointing down at (0.20, -0.40, 0.30), so a fetch from it starts with the hand already turned
 # for a top-down grasp. From Kinova's own home ([4.8047, 2.9248, 1.0020, 4.2032, 1.4458, 1.3233],
 # tool horizontal) the move to the first pre-grasp took about 2 s longer (joint 4 turns 1.9 rad).
-home: [4.1174, 3.6072, 1.6410, 5.8883, 1.3895, 1.6282]
+# Joint 6 sets the hand's yaw: 0.5810 is 60 degrees short of the previous 1.6282, near the grasp
+# yaw of the boards and shelves (two grasp rotations each, against twelve or four for the
+# columns and connectors); it brought their first move from 2.2-2.6 s down to 1.3-1.7 s.
+home: [4.1174, 3.6072, 1.6410, 5.8883, 1.3895, 0.5810]
 
 limits:
   # Per joint, derived from the Gen2 hardware (../shared/KINOVA_GEN2.md): velocity 0.9 of the
@@ -47,10 +50,14 @@ ik:
 handover:                     # tool pose where the person takes the part
   # Top-down, like every grasp, so the part hangs upright under the hand from the grasp to the
   # release (within safety.max_tilt_deg) and the person takes it from the side or below; a
-  # column's lower end hangs grasp_height below the tool (0.10 m above the table here), a
-  # shelf is presented flat, its long side along the table edge (yaw 0).
+  # column's lower end hangs grasp_height below the tool (0.10 m above the table here); a
+  # board or shelf is presented flat and end-on, its near end towards the person, who takes it
+  # by that end (the long board's end 0.30 m from the hand, still above the table).
   position: [0.50, -0.15, 0.35]
-  rpy_deg: [180.0, 0.0, 0.0]    # tool z axis straight down, tool x along +x
+  rpy_deg: [180.0, 0.0, 90.0]   # tool z axis straight down, tool x along +y. With tool x along +x
+                                # (boards along the table edge) the wrist came near its singularity
+                                # on the place lines: a board was carried 0.39-0.6 m on a slow line
+                                # into the zone, and the handover came 1-4 s later (long board 14.2 s)
   approach: [-0.20, -0.10, 0.05]  # carry waypoint = handover + approach (base frame): the planner
                                 # lengthens it (or turns it, see fetch_planner) to the nearest
                                 # point where the part is outside every person zone

@@ -608,13 +608,16 @@ def test_an_obstacle_in_the_way_is_avoided_by_a_raised_lift_or_named(tmp_path):
         planner.plan('shelf', slot=0)
 
 
-def test_the_long_board_reaches_the_handover_clear_of_the_arm():
-    """Its nearest carry waypoint brings the board's end within the clearance of the upper arm
-    for every chain, also raised: the next carry waypoint's chains clear it."""
+def test_the_long_board_reaches_the_handover_from_its_nearest_carry_waypoint():
+    """Presented end-on, the long board needs neither the next carry waypoint nor a raised
+    carry (along the table edge, its end came within the clearance of the upper arm)."""
     planner = FetchPlanner.from_files(task='bookcase')
     trajectory = planner.plan('long_board', slot=0)
     planner.checks[0](trajectory)  # the collision check accepts it
-    assert ('bookcase', 'long_board', 'long_board_1', 'handover', 0.0, 1) in planner.cache
+    fetch = ('bookcase', 'long_board', 'long_board_1', 'handover')
+    assert sorted(k[4:] for k in planner.cache if k[:4] == fetch and len(k) == 6) == [(0.0, 0)]
+    release = kinematics.forward(planner.arm, trajectory.waypoint('release').positions[None])
+    assert release[0, :2, 0] == pytest.approx([0.0, 1.0], abs=1e-3)  # tool x along +y
 
 
 def test_the_obstacles_of_a_task_are_those_of_its_cell():
