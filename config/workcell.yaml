@@ -131,16 +131,16 @@ tasks:
         - {name: shelf_4, position: [0.32, -0.32, 0.018], yaw_deg: 90}
         - {name: shelf_5, position: [0.32, -0.32, 0.0], yaw_deg: 90}
 
-  bookcase:
-    long_board:               # a stack of two side boards
+  bookcase:                   # stacks side by side, none in another's space (the planner checks)
+    long_board:               # two side boards, behind the others, flush with the table edge
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.60, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
-        - {name: long_board_1, position: [0.10, -0.45, 0.018], yaw_deg: 90}
-        - {name: long_board_2, position: [0.10, -0.45, 0.0], yaw_deg: 90}
+        - {name: long_board_1, position: [0.05, -0.60, 0.018], yaw_deg: 90}
+        - {name: long_board_2, position: [0.05, -0.60, 0.0], yaw_deg: 90}
     short_board:              # a stack of two top/bottom boards
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.40, 0.018]
@@ -157,10 +157,10 @@ tasks:
       lift_height: 0.06
       tool_rotations_deg: [0, 90, 180, 270]
       slots:
-        - {name: connector_1, position: [-0.05, -0.46, 0.0], yaw_deg: 0}
-        - {name: connector_2, position: [-0.05, -0.54, 0.0], yaw_deg: 0}
-        - {name: connector_3, position: [0.03, -0.46, 0.0], yaw_deg: 0}
-        - {name: connector_4, position: [0.03, -0.54, 0.0], yaw_deg: 0}
+        - {name: connector_1, position: [-0.05, -0.40, 0.0], yaw_deg: 0}
+        - {name: connector_2, position: [-0.05, -0.48, 0.0], yaw_deg: 0}
+        - {name: connector_3, position: [0.03, -0.40, 0.0], yaw_deg: 0}
+        - {name: connector_4, position: [0.03, -0.48, 0.0], yaw_deg: 0}
     shelf:                    # a stack of three shelves
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.38, 0.018]

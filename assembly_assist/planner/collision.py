@@ -350,6 +350,7 @@ class CollisionChecker:
         if self.task not in workcell.tasks:
             raise WorkcellError(f"unknown task '{self.task}' (workcell {workcell.path})")
         self.parts = workcell.tasks[self.task]
+        check_storage(self.parts, self.task)
         self.clearance = workcell.safety.clearance
         urdf = urdf or bundled_path(ARM_URDF)
         self.model = load_arm_model(urdf)
@@ -682,6 +683,33 @@ class CollisionChecker:
                 bodies[a].label, bodies[b].label, float(times[sample]), distance, clearance
             )
         return CheckStats(int(placed.sum()), bounded, len(known))
+
+
+#: Overlap (m) two stored parts may share, at most: stacked parts touch.
+STORAGE_TOLERANCE = 1e-3
+
+
+def check_storage(parts: dict, task: str) -> None:
+    """Raise WorkcellError if two parts in storage take the same space.
+
+    Each slot holds its part's box (size: x along the slot's yaw, base at the slot's
+    position); two boxes collide (FCL) when they overlap by more than STORAGE_TOLERANCE.
+    """
+    boxes = []
+    for part in parts.values():
+        size = np.maximum(part.size - 2.0 * STORAGE_TOLERANCE, STORAGE_TOLERANCE)
+        for slot in part.slots:
+            centre = slot.position + np.array([0.0, 0.0, part.size[2] / 2.0])
+            turn = _turn(np.array([0.0, 0.0, 1.0]), np.array([slot.yaw]))[0, :3, :3]
+            box = fcl.CollisionObject(fcl.Box(*size), fcl.Transform(turn, centre))
+            boxes.append((slot.name, box))
+    for i, (name, box) in enumerate(boxes):
+        for other, other_box in boxes[i + 1 :]:
+            if fcl.collide(box, other_box, fcl.CollisionRequest(), fcl.CollisionResult()):
+                raise WorkcellError(
+                    f"task {task}: the parts in storage slots '{name}' and '{other}' overlap "
+                    f'(by more than {1e3 * STORAGE_TOLERANCE:g} mm)'
+                )
 
 
 def body_geometry(bodies: list) -> tuple:

@@ -13,7 +13,7 @@ from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import collision, kinematics
 from assembly_assist.planner.collision import CollisionChecker, CollisionError
 from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
-from assembly_assist.planner.workcell import Obstacle
+from assembly_assist.planner.workcell import Obstacle, WorkcellError
 
 URDF = str(bundled_path(ARM_URDF))
 
@@ -366,3 +366,49 @@ def test_bad_fetches_are_refused(checker, fetch):
         checker(dataclasses.replace(fetch, part='anvil'))
     with pytest.raises(PlanningError, match='no slot'):
         checker(dataclasses.replace(fetch, slot='nowhere'))
+
+
+def moved(parts, slot_name, **changes):
+    """The task's part types with one slot's position or yaw changed."""
+    return {
+        name: dataclasses.replace(
+            part,
+            slots=tuple(
+                dataclasses.replace(slot, **changes) if slot.name == slot_name else slot
+                for slot in part.slots
+            ),
+        )
+        for name, part in parts.items()
+    }
+
+
+def test_parts_in_storage_may_stack_but_not_overlap(shelf_planner):
+    parts = shelf_planner.workcell.tasks['shelf_game']
+    collision.check_storage(parts, 'shelf_game')  # five shelves stacked, touching
+    shelf_2 = next(s for s in parts['shelf'].slots if s.name == 'shelf_2')
+    sunk = moved(parts, 'shelf_2', position=shelf_2.position - [0.0, 0.0, 0.005])
+    with pytest.raises(WorkcellError, match="'shelf_2' and 'shelf_3' overlap"):
+        collision.check_storage(sunk, 'shelf_game')
+
+
+def test_a_stored_part_takes_the_space_of_its_box_at_the_slots_yaw(shelf_planner):
+    """A shelf (0.15 x 0.30 m) 0.12 m in front of a column: clear with its short side towards
+    the column, in the column's space when turned to face it with its long side."""
+    parts = shelf_planner.workcell.tasks['shelf_game']
+    column = next(s for s in parts['long_column'].slots if s.name == 'long_column_2')
+    front = column.position - [0.0, 0.12, 0.0]
+    collision.check_storage(
+        moved(parts, 'shelf_5', position=front, yaw=math.radians(90.0)), 'shelf_game'
+    )
+    with pytest.raises(WorkcellError, match="'long_column_2' and 'shelf_5' overlap"):
+        collision.check_storage(moved(parts, 'shelf_5', position=front, yaw=0.0), 'shelf_game')
+
+
+def test_a_workcell_with_overlapping_storage_gets_no_checker(shelf_planner):
+    cell = shelf_planner.workcell
+    parts = cell.tasks['bookcase']
+    long_board = next(s for s in parts['long_board'].slots if s.name == 'long_board_2')
+    onto = moved(parts, 'short_board_2', position=long_board.position)
+    crowded = dataclasses.replace(cell, tasks={**cell.tasks, 'bookcase': onto})
+    with pytest.raises(WorkcellError, match='task bookcase: the parts in storage slots'):
+        CollisionChecker(shelf_planner.arm, crowded, 'bookcase')
