@@ -928,9 +928,11 @@ class FetchPlanner:
                     spec, spec.slots[index], destination, begin, raise_by, skip
                 )
             except PlanningError as exc:
-                if not skip:
-                    raise
-                found = Refusal(exc)  # no further carry waypoint, or none of its chains fits
+                if trajectory is None:
+                    raise  # the first try: the fetch cannot be planned at all
+                # no further carry waypoint, or none of its (raised) chains fits: the first
+                # refusal names the reason
+                found = Refusal(exc)
             if isinstance(found, FetchTrajectory):
                 trajectory = found
                 break

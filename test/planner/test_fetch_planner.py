@@ -253,6 +253,11 @@ def test_a_refusing_check_gets_other_chains_then_a_raised_carry(planner, fresh):
     with pytest.raises(PlanningError, match='link_3 hits obstacle table'):
         planner.plan('short_column', slot=0)
     assert planner.next_slot['short_column'] == 0
+    # the refusal is the reason given, also where the raised carry finds no chain at all
+    for slot in range(len(planner.parts['shelf'].slots)):
+        for tray in planner.workcell.tray:
+            with pytest.raises(PlanningError, match='link_3 hits obstacle table'):
+                planner.plan('shelf', slot=slot, destination=tray.name)
 
 
 class RangeCheck:
