@@ -137,23 +137,34 @@ def resting_time(trajectory: FetchTrajectory) -> float:
 
 
 def print_fetches(planner: FetchPlanner) -> None:
-    """Each fetch from home and chained from the previous one: duration, release, bound."""
+    """Each fetch from home and chained from the previous one: duration, release, bound.
+
+    A fetch the planner refuses is a row with its reason; the next one starts where it would
+    have.
+    """
     destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]
+    width = 2 + max(len(slot.name) for spec in planner.parts.values() for slot in spec.slots)
     print(
         f'task {planner.task}: fetches (s); bound: slowest joint per leg at the velocity '
         f'limit plus rest; targets: release < {RELEASE_TARGET:.0f} s, ratio <= {RATIO_TARGET}; '
         'floor: slowest joint per leg from rest to rest within all its limits, plus rest'
     )
     print(
-        f'  {"part":<14}{"slot":<16}{"to":<10}{"from":<8}{"duration":>9}{"release":>9}'
+        f'  {"part":<14}{"slot":<{width}}{"to":<10}{"from":<8}{"duration":>9}{"release":>9}'
         f'{"bound":>8}{"ratio":>7}{"floor":>8}{"/floor":>7}'
     )
-    ratios, releases, floors, gaps = [], [], [], []
+    ratios, releases, floors, gaps, refused = [], [], [], [], 0
     for part, spec in planner.parts.items():
         for i, slot in enumerate(spec.slots):
             start, origin = None, 'home'
             for destination in destinations:
-                trajectory = planner.plan(part, start, slot=i, destination=destination)
+                row = f'  {part:<14}{slot.name:<{width}}{destination:<10}{origin:<8}'
+                try:
+                    trajectory = planner.plan(part, start, slot=i, destination=destination)
+                except PlanningError as error:
+                    print(f'{row}  refused: {error}')
+                    refused += 1
+                    continue
                 bound = lower_bound(trajectory, planner.limits.velocity)
                 floor = jerk_limited_bound(trajectory, planner.limits)
                 ratios.append(trajectory.duration / bound)
@@ -161,14 +172,17 @@ def print_fetches(planner: FetchPlanner) -> None:
                 gaps.append(floor / bound)
                 releases.append(trajectory.release_time)
                 print(
-                    f'  {part:<14}{slot.name:<16}{destination:<10}{origin:<8}'
-                    f'{trajectory.duration:9.2f}{trajectory.release_time:9.2f}'
+                    f'{row}{trajectory.duration:9.2f}{trajectory.release_time:9.2f}'
                     f'{bound:8.2f}{ratios[-1]:7.2f}{floor:8.2f}{floors[-1]:7.2f}'
                 )
                 start, origin = trajectory.positions[-1], 'chained'
+    if not ratios:
+        print(f'  all {refused} fetches refused')
+        return
     releases, ratios, floors, gaps = (np.array(x) for x in (releases, ratios, floors, gaps))
     print(
-        f'  all {len(ratios)} fetches: release {releases.min():.2f}..{releases.max():.2f} s '
+        f'  all {len(ratios) + refused} fetches ({refused} refused): release '
+        f'{releases.min():.2f}..{releases.max():.2f} s '
         f'(median {np.median(releases):.2f}; {np.mean(releases < RELEASE_TARGET):.0%} under '
         f'{RELEASE_TARGET:.0f} s), ratio {ratios.min():.2f}..{ratios.max():.2f} (median '
         f'{np.median(ratios):.2f}; {np.mean(ratios <= RATIO_TARGET):.0%} within {RATIO_TARGET}), '
@@ -205,7 +219,11 @@ def print_breakdown(planner: FetchPlanner) -> None:
     destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]
     for part in planner.parts:
         for destination in destinations:
-            trajectory = planner.plan(part, slot=0, destination=destination)
+            try:
+                trajectory = planner.plan(part, slot=0, destination=destination)
+            except PlanningError as error:
+                print(f'  {part:<14}{destination:<10}  refused: {error}')
+                continue
             pieces = breakdown(trajectory, planner.limits.velocity)
             print(
                 f'  {part:<14}{destination:<10}'

@@ -7,7 +7,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from assembly_assist.bench.planner import jerk_limited_bound, leg_travels, lower_bound
+from assembly_assist.bench.planner import (
+    jerk_limited_bound,
+    leg_travels,
+    lower_bound,
+    print_breakdown,
+    print_fetches,
+)
+from assembly_assist.planner.errors import PlanningError
 from assembly_assist.planner.fetch_planner import FetchPlanner
 from assembly_assist.planner.trajectory import rest_to_rest, sample_segment
 
@@ -56,3 +63,22 @@ def test_the_floor_of_a_time_optimal_single_joint_move_is_its_duration(planner):
     assert lower_bound(fetch, limits.velocity) == pytest.approx(
         1.2 / limits.velocity[5] + 2 * period
     )
+
+
+def test_the_fetch_tables_report_a_refused_fetch_and_go_on(planner, capsys):
+    """A check refusing every fetch to tray_3: a row with the reason, the other rows as usual."""
+
+    def no_tray_3(trajectory):
+        if trajectory.destination == 'tray_3':
+            raise PlanningError('carried part comes within 9.8 mm of person (test)')
+
+    refusing = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[no_tray_3])
+    print_fetches(refusing)
+    print_breakdown(refusing)
+    lines = capsys.readouterr().out.splitlines()
+    refused = [line for line in lines if 'refused: ' in line]
+    slots = sum(len(spec.slots) for spec in refusing.parts.values())
+    assert len(refused) == slots + len(refusing.parts)  # each slot's tray_3, each part's
+    assert all('tray_3' in line and '9.8 mm of person (test)' in line for line in refused)
+    assert f'all {4 * slots} fetches ({slots} refused)' in '\n'.join(lines)
+    assert sum(' tray_2 ' in line and 'chained' in line for line in lines) == slots
