@@ -54,10 +54,11 @@ handover:                     # tool pose where the person takes the part
   # board or shelf is presented flat and end-on, its near end towards the person, who takes it
   # by that end (the long board's end 0.30 m from the hand, still above the table).
   position: [0.50, -0.15, 0.35]
-  rpy_deg: [180.0, 0.0, 90.0]   # tool z axis straight down, tool x along +y. With tool x along +x
-                                # (boards along the table edge) the wrist came near its singularity
-                                # on the place lines: a board was carried 0.39-0.6 m on a slow line
-                                # into the zone, and the handover came 1-4 s later (long board 14.2 s)
+  rpy_deg: [180.0, 0.0, 90.0]   # tool z axis straight down, tool x along +y, as at the boards'
+                                # grasps. With tool x along +x (boards along the table edge) every
+                                # carry turned a board a quarter turn (joint 6 1.6 rad: the shelf's
+                                # carry 2.7 s, now 2.0 s), and the long board's end came within the
+                                # clearance of the upper arm, so it was carried around (6.4 s)
   approach: [-0.20, -0.10, 0.05]  # carry waypoint = handover + approach (base frame): the planner
                                 # lengthens it (or turns it, see fetch_planner) to the nearest
                                 # point where the part is outside every person zone
@@ -132,35 +133,37 @@ tasks:
         - {name: shelf_5, position: [0.32, -0.32, 0.0], yaw_deg: 90}
 
   bookcase:                   # stacks side by side, none in another's space (the planner checks)
-    long_board:               # two side boards, behind the others, flush with the table edge
+    long_board:               # a stack of two side boards
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.60, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
-        - {name: long_board_1, position: [0.05, -0.60, 0.018], yaw_deg: 90}
-        - {name: long_board_2, position: [0.05, -0.60, 0.0], yaw_deg: 90}
-    short_board:              # a stack of two top/bottom boards
+        - {name: long_board_1, position: [0.10, -0.45, 0.018], yaw_deg: 90}
+        - {name: long_board_2, position: [0.10, -0.45, 0.0], yaw_deg: 90}
+    short_board:              # a stack of two top/bottom boards, behind the long boards (with the
+                              # long boards behind them instead, the long board's carry to tray_3
+                              # came within 9.8 mm of the person)
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.40, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
-        - {name: short_board_1, position: [0.30, -0.42, 0.018], yaw_deg: 90}
-        - {name: short_board_2, position: [0.30, -0.42, 0.0], yaw_deg: 90}
-    connector:                # 30 mm cubes in a tray: any quarter turn
+        - {name: short_board_1, position: [0.30, -0.60, 0.018], yaw_deg: 90}
+        - {name: short_board_2, position: [0.30, -0.60, 0.0], yaw_deg: 90}
+    connector:                # 30 mm cubes in a tray beside the short boards: any quarter turn
       grasp_height: 0.015
       size: [0.03, 0.03, 0.03]
       approach_distance: 0.08
       lift_height: 0.06
       tool_rotations_deg: [0, 90, 180, 270]
       slots:
-        - {name: connector_1, position: [-0.05, -0.40, 0.0], yaw_deg: 0}
-        - {name: connector_2, position: [-0.05, -0.48, 0.0], yaw_deg: 0}
-        - {name: connector_3, position: [0.03, -0.40, 0.0], yaw_deg: 0}
-        - {name: connector_4, position: [0.03, -0.48, 0.0], yaw_deg: 0}
+        - {name: connector_1, position: [-0.05, -0.56, 0.0], yaw_deg: 0}
+        - {name: connector_2, position: [-0.05, -0.64, 0.0], yaw_deg: 0}
+        - {name: connector_3, position: [0.03, -0.56, 0.0], yaw_deg: 0}
+        - {name: connector_4, position: [0.03, -0.64, 0.0], yaw_deg: 0}
     shelf:                    # a stack of three shelves
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.38, 0.018]
