@@ -132,27 +132,29 @@ tasks:
         - {name: shelf_4, position: [0.32, -0.32, 0.018], yaw_deg: 90}
         - {name: shelf_5, position: [0.32, -0.32, 0.0], yaw_deg: 90}
 
-  bookcase:                   # stacks side by side, none in another's space (the planner checks)
-    long_board:               # a stack of two side boards
+  bookcase:                   # stacks side by side, none in another's space (the planner checks).
+                              # The long boards lay across the short boards and the connectors
+                              # until the check; 3 cm further back (y -0.60) their carry from home
+                              # to tray_3 came within 9.8 mm of the person, and the short boards
+                              # behind them (y -0.60) took 2 s longer to the handover
+    long_board:               # a stack of two side boards, behind the short boards (touching)
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.60, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
-        - {name: long_board_1, position: [0.10, -0.45, 0.018], yaw_deg: 90}
-        - {name: long_board_2, position: [0.10, -0.45, 0.0], yaw_deg: 90}
-    short_board:              # a stack of two top/bottom boards, behind the long boards (with the
-                              # long boards behind them instead, the long board's carry to tray_3
-                              # came within 9.8 mm of the person)
+        - {name: long_board_1, position: [0.05, -0.57, 0.018], yaw_deg: 90}
+        - {name: long_board_2, position: [0.05, -0.57, 0.0], yaw_deg: 90}
+    short_board:              # a stack of two top/bottom boards
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.40, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
-        - {name: short_board_1, position: [0.30, -0.60, 0.018], yaw_deg: 90}
-        - {name: short_board_2, position: [0.30, -0.60, 0.0], yaw_deg: 90}
+        - {name: short_board_1, position: [0.30, -0.42, 0.018], yaw_deg: 90}
+        - {name: short_board_2, position: [0.30, -0.42, 0.0], yaw_deg: 90}
     connector:                # 30 mm cubes in a tray beside the short boards: any quarter turn
       grasp_height: 0.015
       size: [0.03, 0.03, 0.03]
@@ -160,10 +162,10 @@ tasks:
       lift_height: 0.06
       tool_rotations_deg: [0, 90, 180, 270]
       slots:
-        - {name: connector_1, position: [-0.05, -0.56, 0.0], yaw_deg: 0}
-        - {name: connector_2, position: [-0.05, -0.64, 0.0], yaw_deg: 0}
-        - {name: connector_3, position: [0.03, -0.56, 0.0], yaw_deg: 0}
-        - {name: connector_4, position: [0.03, -0.64, 0.0], yaw_deg: 0}
+        - {name: connector_1, position: [-0.05, -0.40, 0.0], yaw_deg: 0}
+        - {name: connector_2, position: [-0.05, -0.47, 0.0], yaw_deg: 0}
+        - {name: connector_3, position: [0.03, -0.40, 0.0], yaw_deg: 0}
+        - {name: connector_4, position: [0.03, -0.47, 0.0], yaw_deg: 0}
     shelf:                    # a stack of three shelves
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.38, 0.018]

@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from assembly_assist.cli import plan as plan_cli
+from assembly_assist.interfaces import HANDOVER
 from assembly_assist.io.resources import bundled_path
 from assembly_assist.planner import kinematics
 from assembly_assist.planner.collision import CollisionError
@@ -681,3 +682,17 @@ def test_pairs_timed_on_demand_give_the_fetches_of_timing_every_pair():
         chained = every.plan(part, slot=0, destination=destination).positions[-1]
         expected = fetch_or_error(every, part, chained, 'handover')
         assert fetch_or_error(planner, part, chained, 'handover') == expected
+
+
+@pytest.mark.parametrize('task', sorted(BUNDLED_TASKS))
+def test_every_fetch_of_the_bundled_cell_plans_from_home_and_chained(task):
+    """Each slot to the handover and every tray slot, from home and one after the other: the
+    scheduler may ask for any of them, and a refusal would drop the part from staging."""
+    planner = FetchPlanner.from_files(task=task)
+    destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]
+    for part, spec in planner.parts.items():
+        for slot in range(len(spec.slots)):
+            start = None
+            for destination in destinations:
+                planner.plan(part, None, slot=slot, destination=destination)
+                start = planner.plan(part, start, slot=slot, destination=destination).positions[-1]
