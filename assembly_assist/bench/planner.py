@@ -139,8 +139,8 @@ def resting_time(trajectory: FetchTrajectory) -> float:
 def print_fetches(planner: FetchPlanner) -> None:
     """Each fetch from home and chained from the previous one: duration, release, bound.
 
-    A fetch the planner refuses is a row with its reason; the next one starts where it would
-    have.
+    A fetch the planner refuses is a row with its reason; the next one starts where the arm
+    still is.
     """
     destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]
     width = 2 + max(len(slot.name) for spec in planner.parts.values() for slot in spec.slots)

@@ -697,7 +697,7 @@ def check_storage(parts: dict, task: str) -> None:
     """
     boxes = []
     for part in parts.values():
-        size = np.maximum(part.size - 2.0 * STORAGE_TOLERANCE, STORAGE_TOLERANCE)
+        size = np.maximum(part.size - STORAGE_TOLERANCE, STORAGE_TOLERANCE)  # half on each face
         for slot in part.slots:
             centre = slot.position + np.array([0.0, 0.0, part.size[2] / 2.0])
             turn = _turn(np.array([0.0, 0.0, 1.0]), np.array([slot.yaw]))[0, :3, :3]

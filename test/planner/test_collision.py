@@ -386,7 +386,9 @@ def test_parts_in_storage_may_stack_but_not_overlap(shelf_planner):
     parts = shelf_planner.workcell.tasks['shelf_game']
     collision.check_storage(parts, 'shelf_game')  # five shelves stacked, touching
     shelf_2 = next(s for s in parts['shelf'].slots if s.name == 'shelf_2')
-    sunk = moved(parts, 'shelf_2', position=shelf_2.position - [0.0, 0.0, 0.005])
+    within = moved(parts, 'shelf_2', position=shelf_2.position - [0.0, 0.0, 0.0008])
+    collision.check_storage(within, 'shelf_game')  # 0.8 mm into the one below: tolerated
+    sunk = moved(parts, 'shelf_2', position=shelf_2.position - [0.0, 0.0, 0.0015])
     with pytest.raises(WorkcellError, match="'shelf_2' and 'shelf_3' overlap"):
         collision.check_storage(sunk, 'shelf_game')
 
