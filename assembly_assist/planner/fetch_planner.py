@@ -407,11 +407,11 @@ class FetchPlanner:
         if key in self.cache:
             return self.cache[key]
         lines = key[:-1]  # the serving carry waypoints so far, and the rest
+        place = self.destinations[destination]
         if lines not in self.cache:
-            place = self.destinations[destination]
             self.cache[lines] = ([], self._served_lines(task, part, slot, place, raise_by))
         served, more = self.cache[lines]
-        wanted = skip + (PLACE_LINES if self.destinations[destination].base else 1)
+        wanted = skip + (PLACE_LINES if place.base else 1)
         while len(served) < wanted:
             try:
                 served.append(next(more))
@@ -759,11 +759,11 @@ class FetchPlanner:
         duration per entry speed: its lines' and dwells' durations and the carry's at full
         limits (slowing it only makes it longer; a sample period less for the sampling).
         """
+        if grasp.lift_timing is None or release.timings is None or not grasp.approach_times:
+            return None
         lines = (grasp.approach, grasp.lift, release.place, release.retreat)
         chain = np.concatenate([path.joints for path, _ in lines])
         if not kinematics.within_limits(self.arm, chain).all():
-            return None
-        if grasp.lift_timing is None or release.timings is None or not grasp.approach_times:
             return None
         try:
             carry = self._blended_carry(grasp, release, self.limits)
@@ -1568,10 +1568,9 @@ def follow_lines(arm, lines: Sequence, starts: np.ndarray, settings) -> tuple:
     """
     knots = [len(targets[0]) for targets in lines]
     count, total = len(starts), max(knots)
-    padded = np.empty((len(lines) * count, total, 4, 4))
+    padded = np.empty((len(lines) * count, total, 4, 4))  # beyond a line's knots: never read
     for i, targets in enumerate(lines):
         padded[i * count : (i + 1) * count, : knots[i]] = targets
-        padded[i * count : (i + 1) * count, knots[i] :] = targets[:, -1:]
     joints, ok = kinematics.follow_path(
         arm,
         padded,
