@@ -455,6 +455,9 @@ def test_two_nodes_sharing_a_record_dir_and_a_failing_one_keep_predicting(
     for key in ('primary_action_topic', 'secondary_action_topic'):
         publisher = probe.publisher(key)
         assert probe.spin_until(lambda p=publisher: p.get_subscription_count() >= 3, 20)
+    # our publishers know the three nodes; a node's reader may learn of our writer a moment
+    # later, and then gets the first messages late (in a later session): give it that moment
+    probe.spin_until(lambda: False, 1.0)
     sessions = 3
     for _ in range(sessions):            # each completes the task: one bag per node each
         for token in held_out.tokens:
