@@ -1024,8 +1024,9 @@ class FetchPlanner:
         Validation's rules by forward kinematics (`_check_samples`), then each check's
         check_range, judged once per candidate and entry speed on the fixed part alone (a
         trajectory from the pre-grasp, unshifted: those rules judge by positions, the same
-        after whole turns) and remembered, a refusal too. fetch() gives the fetch itself, on
-        which a refusal is found again when reported, to name its time there.
+        after whole turns) and remembered, a refusal too. A line of the fixed part that cannot
+        be sampled within the joint limits is validation's refusal. fetch() gives the fetch
+        itself, on which a refusal is found again when reported, to name its time there.
         """
         rules = [self._check_samples] + [
             check.check_range for check in self.checks if hasattr(check, 'check_range')
@@ -1036,9 +1037,13 @@ class FetchPlanner:
             if key not in candidate.verdicts:
                 if alone is None:
                     pre = candidate.paths[0].joints[0]
-                    alone = self._assemble(
-                        spec, slot, destination, pre, candidate, np.zeros(6), entry, None
-                    )
+                    try:
+                        alone = self._assemble(
+                            spec, slot, destination, pre, candidate, np.zeros(6), entry, None
+                        )
+                    except TrajectoryError as exc:  # a line breaks a limit at this entry
+                        candidate.verdicts[(entry, rules[0])] = PlanningError(str(exc))
+                        return Refusal(candidate.verdicts[(entry, rules[0])]), None
                 try:
                     rule(alone, 0, len(alone.times) - 1)
                     candidate.verdicts[key] = None

@@ -21,6 +21,7 @@ from assembly_assist.planner.fetch_planner import (
     FetchPlanner,
     PlanningError,
 )
+from assembly_assist.planner.trajectory import TrajectoryError
 from assembly_assist.planner.workcell import WorkcellError, load_workcell
 
 BUNDLED_TASKS = {
@@ -259,6 +260,33 @@ def test_a_refusing_check_gets_other_chains_then_a_raised_carry(planner, fresh):
         for tray in planner.workcell.tray:
             with pytest.raises(PlanningError, match='link_3 hits obstacle table'):
                 planner.plan('shelf', slot=slot, destination=tray.name)
+
+
+def test_a_candidate_whose_lines_break_a_limit_gives_way_to_the_next(monkeypatch):
+    usual = FetchPlanner.from_files().plan('short_column', slot=0)
+    planner = FetchPlanner.from_files()
+    sampled = FetchPlanner._fixed_samples
+    broken = []
+
+    def first_breaks(self, candidate, entry):
+        """The first candidate asked for breaks a joint limit on a line, at every entry speed."""
+        if not broken or candidate is broken[0]:
+            broken[:1] = [candidate]
+            raise TrajectoryError('a Cartesian line cannot be timed within the limits')
+        return sampled(self, candidate, entry)
+
+    monkeypatch.setattr(FetchPlanner, '_fixed_samples', first_breaks)
+    trajectory = planner.plan('short_column', slot=0)
+    planner.validate(trajectory)
+    assert trajectory.duration >= usual.duration
+    assert not broken[0].samples
+
+    def always_breaks(self, candidate, entry):
+        raise TrajectoryError('a Cartesian line cannot be timed within the limits')
+
+    monkeypatch.setattr(FetchPlanner, '_fixed_samples', always_breaks)
+    with pytest.raises(PlanningError, match='cannot be timed within the limits'):
+        planner.plan('short_column', slot=1)
 
 
 class RangeCheck:
