@@ -78,6 +78,7 @@ from assembly_assist.planner.trajectory import (
     slowed_segment,
     smoothstep,
     time_path,
+    within_joint_limits,
 )
 from assembly_assist.planner.workcell import PartType, Slot, Workcell, WorkcellError, load_workcell
 
@@ -1675,18 +1676,4 @@ def scaled(limits: Limits, factor: float) -> Limits:
         velocity=limits.velocity * factor,
         acceleration=limits.acceleration * factor**2,
         jerk=limits.jerk * factor**3,
-    )
-
-
-def within_joint_limits(samples: tuple, limits: Limits, period: float) -> bool:
-    """Whether samples (positions, velocities, accelerations) keep the limits.
-
-    Velocity, acceleration, and jerk from consecutive accelerations.
-    """
-    _, velocities, accelerations = samples
-    jerk = np.diff(accelerations, axis=0) / period
-    return bool(
-        np.all(np.abs(velocities) <= limits.velocity)
-        and np.all(np.abs(accelerations) <= limits.acceleration)
-        and np.all(np.abs(jerk) <= limits.jerk)
     )

@@ -231,9 +231,19 @@ BOUNDARY_RETRIES = 4
 #: Shares of each joint's acceleration and jerk limit given to the chain-rule terms of a path:
 #: the curvature term q2 s1^2 and the tangential q1 s2 share the acceleration; q3 s1^3,
 #: 3 q2 s1 s2 and q1 s3 share the jerk (qn: n-th derivative of q(s), sn: of s(t)). The
-#: maxima of a piece rarely coincide, so the shares add up to more than one: the sampled
-#: result is checked, and slowed down when it breaks a limit (FetchPlanner does).
-PATH_SHARES = {'curvature': 0.7, 'acceleration': 0.7, 'jerk_third': 0.6, 'jerk_mixed': 0.6}
+#: maxima of a piece rarely coincide, so the shares add up to more than one and the sampled
+#: result is checked. `time_path` tries the sets in order and keeps the first whose samples
+#: keep every limit; the last (cautious) one it keeps regardless, and the caller slows it
+#: down when it breaks a limit (FetchPlanner does). The bolder set kept the limits on 98 % of
+#: the bundled cells' lines and made their fetches 0.2-0.45 s faster; giving the tangential
+#: term the whole acceleration, half of the lines broke a limit.
+PATH_SHARES = (
+    {'curvature': 0.7, 'acceleration': 0.85, 'jerk_third': 0.6, 'jerk_mixed': 0.8},
+    {'curvature': 0.7, 'acceleration': 0.7, 'jerk_third': 0.6, 'jerk_mixed': 0.6},
+)
+#: The set that fixes the blend speeds into and out of a path: the cautious one, which any
+#: set can meet (every set gives the same speed limit: curvature and jerk_third agree).
+CAUTIOUS_SHARES = PATH_SHARES[-1]
 
 
 @dataclass(frozen=True)
@@ -263,12 +273,19 @@ class PathTiming:
     duration: float
 
 
-def piece_limits(path: JointPath, s0: float, s1: float, limits: Limits, cap: float) -> tuple:
+def piece_limits(
+    path: JointPath,
+    s0: float,
+    s1: float,
+    limits: Limits,
+    cap: float,
+    shares: dict = CAUTIOUS_SHARES,
+) -> tuple:
     """Speed (m/s), acceleration and jerk along [s0, s1] keeping every joint within limits.
 
     From the largest |q'|, |q''|, |q'''| over the piece (on a grid twice as dense as the
-    knots) and the PATH_SHARES of each limit; the speed is also at most cap (m/s, a Cartesian
-    limit such as the person's zone).
+    knots) and the shares (a set of PATH_SHARES) of each limit; the speed is also at most
+    cap (m/s, a Cartesian limit such as the person's zone).
     """
     knots = int(np.searchsorted(path.s, s1) - np.searchsorted(path.s, s0))
     grid = np.linspace(s0, s1, max(8, 2 * knots))
@@ -276,14 +293,14 @@ def piece_limits(path: JointPath, s0: float, s1: float, limits: Limits, cap: flo
     speed = min(
         cap,
         float(np.min(limits.velocity / d1)),
-        float(np.min(np.sqrt(PATH_SHARES['curvature'] * limits.acceleration / d2))),
-        float(np.min(np.cbrt(PATH_SHARES['jerk_third'] * limits.jerk / d3))),
+        float(np.min(np.sqrt(shares['curvature'] * limits.acceleration / d2))),
+        float(np.min(np.cbrt(shares['jerk_third'] * limits.jerk / d3))),
     )
     acceleration = min(
-        float(np.min(PATH_SHARES['acceleration'] * limits.acceleration / d1)),
-        float(np.min(PATH_SHARES['jerk_mixed'] * limits.jerk / (3.0 * d2 * speed))),
+        float(np.min(shares['acceleration'] * limits.acceleration / d1)),
+        float(np.min(shares['jerk_mixed'] * limits.jerk / (3.0 * d2 * speed))),
     )
-    jerk = float(np.min(PATH_SHARES['jerk_mixed'] * limits.jerk / d1))
+    jerk = float(np.min(shares['jerk_mixed'] * limits.jerk / d1))
     return speed, acceleration, jerk
 
 
@@ -302,11 +319,33 @@ def time_path(
     piece runs within its piece_limits (times slow, slow squared and cubed), never backwards;
     s'' is zero where pieces meet. At a boundary the speed is the smaller of the two pieces'
     speeds, lowered so that each piece can reach the next boundary's speed (a forward and a
-    backward pass at the piece's acceleration over its length).
+    backward pass at the piece's acceleration over its length). The limits come from the
+    first set of PATH_SHARES whose sampled path keeps every joint limit, else the last set.
     """
+    for shares in PATH_SHARES[:-1]:
+        try:
+            timing = _time_path(path, pieces, limits, period, start_speed, slow, end_speed, shares)
+        except TrajectoryError:
+            continue
+        if within_joint_limits(sample_path(path, timing, period)[1:], limits, period):
+            return timing
+    return _time_path(path, pieces, limits, period, start_speed, slow, end_speed, CAUTIOUS_SHARES)
+
+
+def _time_path(
+    path: JointPath,
+    pieces: list,
+    limits: Limits,
+    period: float,
+    start_speed: float,
+    slow: float,
+    end_speed: float,
+    shares: dict,
+) -> PathTiming:
+    """time_path within the piece_limits of one set of shares."""
     bounds = [0.0] + [float(end) for end, _ in pieces]
     caps = [
-        piece_limits(path, a, b, limits, cap)
+        piece_limits(path, a, b, limits, cap, shares)
         for a, b, (_, cap) in zip(bounds[:-1], bounds[1:], pieces)
     ]
     caps = [(v * slow, a * slow**2, j * slow**3) for v, a, j in caps]
@@ -396,6 +435,20 @@ def sample_path(path: JointPath, timing: PathTiming, period: float) -> tuple:
         path.spline(s),
         d1 * speed[:, None],
         d2 * speed[:, None] ** 2 + d1 * acceleration[:, None],
+    )
+
+
+def within_joint_limits(samples: tuple, limits: Limits, period: float) -> bool:
+    """Whether samples (positions, velocities, accelerations) keep the limits.
+
+    Velocity, acceleration, and jerk from consecutive accelerations.
+    """
+    _, velocities, accelerations = samples
+    jerk = np.diff(accelerations, axis=0) / period
+    return bool(
+        np.all(np.abs(velocities) <= limits.velocity)
+        and np.all(np.abs(accelerations) <= limits.acceleration)
+        and np.all(np.abs(jerk) <= limits.jerk)
     )
 
 

@@ -7,8 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from assembly_assist.planner import trajectory as paths
 from assembly_assist.planner.trajectory import (
+    CAUTIOUS_SHARES,
     Goal,
+    JointPath,
     Limits,
     TrajectoryError,
     chain_goals,
@@ -17,6 +20,8 @@ from assembly_assist.planner.trajectory import (
     sample_segment,
     segment,
     slowed_segment,
+    time_path,
+    within_joint_limits,
 )
 
 PERIOD = 0.01
@@ -166,3 +171,32 @@ def test_slowed_segment_keeps_the_curve_and_the_end_states():
     assert 0.45 < ratio <= 0.5 + 1e-3
     steps = np.diff(positions, axis=0) / PERIOD
     assert np.allclose(steps, (velocities[1:] + velocities[:-1]) / 2.0, atol=1e-3)
+
+
+def bent_path():
+    """A joint curve q(s) over a 0.2 m tool path, bent so that the curvature term counts."""
+    s = np.linspace(0.0, 0.2, 11)
+    slope, bend = (
+        np.array([2.0, -1.5, 1.0, 2.5, -2.0, 1.5]),
+        np.array([4.0, 3.0, -5.0, 6.0, 2.0, -4.0]),
+    )
+    return JointPath.through(s, 0.5 + slope * s[:, None] + bend * s[:, None] ** 2)
+
+
+def test_time_path_keeps_the_bolder_shares_where_the_samples_keep_the_limits():
+    path, pieces = bent_path(), [(0.2, np.inf)]
+    timing = time_path(path, pieces, LIMITS, PERIOD)
+    cautious = paths._time_path(path, pieces, LIMITS, PERIOD, 0.0, 1.0, 0.0, CAUTIOUS_SHARES)
+    assert within_joint_limits(paths.sample_path(path, timing, PERIOD)[1:], LIMITS, PERIOD)
+    assert timing.duration < cautious.duration - PERIOD / 2
+
+
+def test_time_path_falls_back_to_the_cautious_shares_when_the_bolder_break_a_limit(monkeypatch):
+    path, pieces = bent_path(), [(0.2, np.inf)]
+    reckless = dict(CAUTIOUS_SHARES, acceleration=4.0, jerk_mixed=4.0)
+    alone = paths._time_path(path, pieces, LIMITS, PERIOD, 0.0, 1.0, 0.0, reckless)
+    assert not within_joint_limits(paths.sample_path(path, alone, PERIOD)[1:], LIMITS, PERIOD)
+    monkeypatch.setattr(paths, 'PATH_SHARES', (reckless, CAUTIOUS_SHARES))
+    timing = time_path(path, pieces, LIMITS, PERIOD)
+    cautious = paths._time_path(path, pieces, LIMITS, PERIOD, 0.0, 1.0, 0.0, CAUTIOUS_SHARES)
+    assert timing.duration == cautious.duration
