@@ -547,10 +547,14 @@ class FetchPlanner:
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
         release_side = {}  # the place and retreat lines per carry waypoint, branch and turns
         dwell = self.workcell.gripper.closing_time + destination.dwell
+        approach_paths = joint_paths(s_approach, approach_joints[:, ::-1], grasp_ok)
+        lift_paths = joint_paths(s_lift, lift_joints, grasp_ok)
+        retreat_paths = joint_paths(s_retreat, retreat_joints, retreat_ok)
 
         def line_pairs(line, place_back, place_ok, s_place, place_targets):
             """A carry waypoint's pairs that may pass (Pending), in _pairs order, on demand."""
             carry_points = place_targets[:, 0]
+            place_paths = joint_paths(s_place, place_back[:, ::-1], place_ok & retreat_ok)
             for g, b in self._pairs(
                 lift_joints[:, -1],
                 place_back[:, -1],
@@ -561,10 +565,8 @@ class FetchPlanner:
             ):
                 if g not in grasp_side:
                     grasp_side[g] = self._grasp_side(
-                        self._line(
-                            s_approach, approach_joints[g, ::-1], approach_targets[g], None, speed
-                        ),
-                        self._line(s_lift, lift_joints[g], lift_targets[g], corners[g], speed),
+                        self._line(approach_paths[g], approach_targets[g], None, speed),
+                        self._line(lift_paths[g], lift_targets[g], corners[g], speed),
                     )
                 shift = (
                     kinematics.shift_turns(
@@ -576,14 +578,10 @@ class FetchPlanner:
                 if key not in release_side:
                     release_side[key] = self._release_side(
                         self._line(
-                            s_place,
-                            place_back[b, ::-1] + shift,
-                            place_targets[b],
-                            corners[g],
-                            speed,
+                            place_paths[b].shifted(shift), place_targets[b], corners[g], speed
                         ),
                         self._line(
-                            s_retreat, retreat_joints[b] + shift, retreat_targets[b], None, speed
+                            retreat_paths[b].shifted(shift), retreat_targets[b], None, speed
                         ),
                     )
                 poses = {
@@ -714,9 +712,10 @@ class FetchPlanner:
             ):
                 return slowed
         return None
-    def _line(self, s, joints, poses, corners, speed) -> tuple:
+
+    def _line(self, path: JointPath, poses, corners, speed) -> tuple:
         """A Cartesian line as (JointPath, pieces), the pieces capped near the person."""
-        return JointPath.through(s, joints), self._pieces(s, poses, corners, speed, ())
+        return path, self._pieces(path.s, poses, corners, speed, ())
 
     def _grasp_side(self, approach: tuple, lift: tuple) -> GraspSide:
         """A grasp branch's approach and lift lines, timed: the part of _pair they alone fix."""
@@ -1589,6 +1588,12 @@ def follow_lines(arm, lines: Sequence, starts: np.ndarray, settings) -> tuple:
         [joints[i * count : (i + 1) * count, :k] for i, k in enumerate(knots)],
         [ok[i * count : (i + 1) * count] for i in range(len(lines))],
     )
+
+
+def joint_paths(s: np.ndarray, joints: np.ndarray, followed: np.ndarray) -> dict:
+    """{row: JointPath} of the lines followed (joints (C, K, 6) at s, followed (C,)), at once."""
+    rows = np.flatnonzero(followed)
+    return dict(zip(rows.tolist(), JointPath.batch(s, joints[rows])))
 
 
 def release_turns(difference: float) -> np.ndarray:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import ruckig
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import CubicSpline, PPoly
 
 #: Slack on limit checks, relative, for floating-point round-off in ruckig's profiles.
 LIMIT_SLACK = 1e-6
@@ -252,12 +252,37 @@ class JointPath:
 
     s: np.ndarray
     joints: np.ndarray
-    spline: CubicSpline
+    spline: PPoly
 
     @classmethod
     def through(cls, s: np.ndarray, joints: np.ndarray) -> JointPath:
         """Cubic spline (twice continuously differentiable) through the knots."""
         return cls(s=s, joints=joints, spline=CubicSpline(s, joints, axis=0))
+
+    @classmethod
+    def batch(cls, s: np.ndarray, joints: np.ndarray) -> list:
+        """`through` for each of joints (C, K, 6) at the same s, the splines solved at once."""
+        if not len(joints):
+            return []
+        together = CubicSpline(s, np.moveaxis(joints, 0, 1), axis=0)  # (K, C, 6)
+        return [
+            cls(
+                s=s,
+                joints=joints[i],
+                spline=PPoly.construct_fast(np.ascontiguousarray(together.c[:, :, i]), together.x),
+            )
+            for i in range(len(joints))
+        ]
+
+    def shifted(self, shift: np.ndarray) -> JointPath:
+        """The same path with every joint moved by shift (6,) (whole turns, say)."""
+        coefficients = self.spline.c.copy()
+        coefficients[-1] += shift
+        return JointPath(
+            s=self.s,
+            joints=self.joints + shift,
+            spline=PPoly.construct_fast(coefficients, self.spline.x),
+        )
 
     @property
     def length(self) -> float:

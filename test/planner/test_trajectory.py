@@ -200,3 +200,20 @@ def test_time_path_falls_back_to_the_cautious_shares_when_the_bolder_break_a_lim
     timing = time_path(path, pieces, LIMITS, PERIOD)
     cautious = paths._time_path(path, pieces, LIMITS, PERIOD, 0.0, 1.0, 0.0, CAUTIOUS_SHARES)
     assert timing.duration == cautious.duration
+
+
+def test_splines_solved_at_once_equal_those_solved_one_by_one_and_shift_whole():
+    rng = np.random.default_rng(3)
+    s, grid = np.linspace(0.0, 0.2, 11), np.linspace(0.0, 0.2, 57)
+    joints = rng.normal(size=(4, 11, 6))
+    shift = np.array([0.0, 2 * np.pi, 0.0, 0.0, -2 * np.pi, 0.0])
+    for one, batched in zip(joints, JointPath.batch(s, joints)):
+        alone = JointPath.through(s, one)
+        moved = JointPath.through(s, one + shift)
+        for n in range(4):
+            assert np.array_equal(batched.spline(grid, n), alone.spline(grid, n))
+            np.testing.assert_allclose(
+                batched.shifted(shift).spline(grid, n), moved.spline(grid, n), atol=1e-8
+            )
+        assert np.array_equal(batched.shifted(shift).joints, one + shift)
+    assert JointPath.batch(s, joints[:0]) == []
