@@ -25,8 +25,9 @@ Motion pieces, each blended into the next without stopping except at the rests:
 The carry waypoint is the nearest point, along the configured approach direction or a few
 around it, where the carried part (its corners' cylinder about the tool axis) is outside
 every person zone (safety.person_zone around the handover and every tray slot); for a tray
-slot the candidates of the PLACE_LINES nearest such points (in different directions) are
-kept (a tray's shortest place line often passes near a wrist singularity). In a zone the
+slot the candidates of PLACE_LINES such points (in different directions) are kept: the
+NEAREST nearest (a tray's shortest place line often passes near a wrist singularity) and the
+quickest of the others by a rough estimate of joint 1's turn (`carry_estimate`). In a zone the
 lines are capped so that no corner of the part moves faster than its max_speed, at a
 constant orientation. Every result is validated sample by sample: the joint limits
 (`check_limits`; a sampled approach or retreat that breaks one is re-timed slower, a
@@ -107,10 +108,16 @@ ZONE_MARGIN = 0.02
 #: lengths tried at once (KNOT_SPACING / 2 apart), shortest first.
 MAX_APPROACH = 1.0
 ZONE_CHUNK = 8
-#: Carry waypoints (place lines) with candidates kept per slot and tray slot, shortest first:
-#: the shortest line is not always the fastest (one near a wrist singularity is slow); at
-#: the handover a second line gained nothing and doubled the cold planning time.
-PLACE_LINES = 2
+#: Carry waypoints (place lines) with candidates kept per slot and tray slot: the NEAREST
+#: shortest, then the quickest by `carry_estimate`. The shortest line is not always the
+#: fastest (one near a wrist singularity is slow), nor is one of the shortest: for a tray
+#: slot, the nearest clear points may lie beyond it as seen from the storage, so that joint
+#: 1 turns past the tray and back (the long column to tray_3 took 3.4 s longer). Over the 120
+#: tray fetches of both bundled cells (every slot, from home and from the handover) the
+#: quickest third line made 64 faster, none slower, the sum of their releases 2.5 % shorter.
+#: At the handover a second line gained nothing and doubled the cold planning time.
+PLACE_LINES = 3
+NEAREST = 2
 #: Fastest estimated candidates tried in turn until one samples within the limits.
 ASSEMBLY_TRIES = 8
 #: Validated candidates offered to the checks (collisions) in turn, fastest first.
@@ -535,7 +542,7 @@ class FetchPlanner:
         s_retreat, retreat_targets = line_poses(
             releases, translated(releases, destination.retreat)
         )
-        offsets = self._outside_zones(point, hull, destination.approach)
+        offsets = self._outside_zones(point, hull, destination.approach, lifted[0, :3, 3])
         places = [line_poses(translated(releases, offset), releases) for offset in offsets]
         batch = max(1, FOLLOW_ROWS // len(releases))  # place lines followed together
         (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
@@ -631,13 +638,14 @@ class FetchPlanner:
             pairs += [(bound[k], g, options[k]) for k in np.argsort(bound)[:PAIRS_PER_GRASP]]
         return [(g, b) for _, g, b in sorted(pairs)]
 
-    def _outside_zones(self, point: np.ndarray, hull: np.ndarray, approach: np.ndarray):
-        """Approach offsets whose carry waypoint is outside every zone, shortest first.
+    def _outside_zones(self, point, hull, approach, lift) -> list:
+        """Approach offsets whose carry waypoint is outside every zone, in the order to try.
 
         Along the configured direction and the approach_directions around it, each the
         shortest clear one at least as long as configured. hull: points bounding the carried
         part around the tool point (part_hull), so that the joint-space carry segment never
-        starts or ends with the part near the person.
+        starts or ends with the part near the person. The NEAREST shortest first, then the
+        rest by carry_estimate from the lift point.
         """
         offsets = []
         lengths = np.arange(float(np.linalg.norm(approach)), MAX_APPROACH, KNOT_SPACING / 2)
@@ -657,7 +665,13 @@ class FetchPlanner:
                 f'no carry waypoint within {MAX_APPROACH} m of {point.round(3).tolist()} is '
                 'outside the person zones'
             )
-        return [offset for _, _, offset in sorted(offsets, key=lambda o: o[:2])]
+        nearest = sorted(offsets, key=lambda o: o[:2])
+        speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
+        rest = sorted(
+            nearest[NEAREST:],
+            key=lambda o: carry_estimate(lift, point + o[2], point, self.limits, speed),
+        )
+        return [offset for _, _, offset in nearest[:NEAREST] + rest]
 
     def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
@@ -1594,6 +1608,23 @@ def joint_paths(s: np.ndarray, joints: np.ndarray, followed: np.ndarray) -> dict
     """{row: JointPath} of the lines followed (joints (C, K, 6) at s, followed (C,)), at once."""
     rows = np.flatnonzero(followed)
     return dict(zip(rows.tolist(), JointPath.batch(s, joints[rows])))
+
+
+def carry_estimate(lift, carry, release, limits: Limits, place_speed: float) -> float:
+    """Rough time (s) from a lift point through a carry waypoint to the release point (m).
+
+    Joint 1's turn about the base, lift to carry and carry to release (the turns of the
+    points' azimuths, at its velocity limit), plus the place line at place_speed: a carry
+    waypoint beyond the release, as seen from the lift, costs the turn past it and back.
+    """
+
+    def azimuth(point):
+        return math.atan2(point[1], point[0])
+
+    turn = abs(math.remainder(azimuth(carry) - azimuth(lift), kinematics.TWO_PI)) + abs(
+        math.remainder(azimuth(release) - azimuth(carry), kinematics.TWO_PI)
+    )
+    return turn / limits.velocity[0] + float(np.linalg.norm(release - carry)) / place_speed
 
 
 def release_turns(difference: float) -> np.ndarray:

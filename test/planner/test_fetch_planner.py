@@ -13,13 +13,14 @@ import yaml
 from assembly_assist.cli import plan as plan_cli
 from assembly_assist.interfaces import HANDOVER
 from assembly_assist.io.resources import bundled_path
-from assembly_assist.planner import kinematics
+from assembly_assist.planner import fetch_planner, kinematics
 from assembly_assist.planner.collision import CollisionError
 from assembly_assist.planner.fetch_planner import (
     CARTESIAN_WAYPOINTS,
     CHECKED_TRIES,
     FetchPlanner,
     PlanningError,
+    carry_estimate,
 )
 from assembly_assist.planner.trajectory import TrajectoryError
 from assembly_assist.planner.workcell import WorkcellError, load_workcell
@@ -287,6 +288,27 @@ def test_a_candidate_whose_lines_break_a_limit_gives_way_to_the_next(monkeypatch
     monkeypatch.setattr(FetchPlanner, '_fixed_samples', always_breaks)
     with pytest.raises(PlanningError, match='cannot be timed within the limits'):
         planner.plan('short_column', slot=1)
+
+
+def test_carry_estimate_counts_joint_1_turning_past_the_release_and_back(planner):
+    lift, release = np.array([0.05, -0.5, 0.1]), np.array([0.47, 0.34, 0.02])
+    between = np.array([0.4, 0.0, 0.3])  # azimuth between the lift's and the release's
+    beyond = np.array([0.1, 0.4, 0.3])  # the same distance from the release, farther round
+    assert np.linalg.norm(between - release) == pytest.approx(
+        np.linalg.norm(beyond - release), abs=0.05
+    )
+    quick = carry_estimate(lift, between, release, planner.limits, 0.2)
+    assert carry_estimate(lift, beyond, release, planner.limits, 0.2) > quick + 1.0
+
+
+def test_a_tray_fetch_also_tries_the_quickest_carry_waypoint_not_only_the_nearest(monkeypatch):
+    quickest = FetchPlanner.from_files().plan('long_column', slot=0, destination='tray_3')
+    monkeypatch.setattr(fetch_planner, 'PLACE_LINES', 2)
+    monkeypatch.setattr(fetch_planner, 'NEAREST', 2)  # the nearest two, as before
+    monkeypatch.setattr(fetch_planner, 'carry_estimate', lambda *args: 0.0)  # nearest order
+    nearest = FetchPlanner.from_files().plan('long_column', slot=0, destination='tray_3')
+    # the nearest clear points lie beyond tray_3 as seen from the rack: joint 1 turns past
+    assert quickest.release_time < nearest.release_time - 1.0
 
 
 class RangeCheck:
