@@ -115,7 +115,9 @@ ZONE_CHUNK = 8
 #: 1 turns past the tray and back (the long column to tray_3 took 3.4 s longer). Over the 120
 #: tray fetches of both bundled cells (every slot, from home and from the handover) the
 #: quickest third line made 64 faster, none slower, the sum of their releases 2.5 % shorter.
-#: At the handover a second line gained nothing and doubled the cold planning time.
+#: At the handover (one line, the nearest with candidates, nearest first) a second line
+#: gained nothing and doubled the cold planning time; ordering its farther points by the
+#: estimate gained nothing either, and a refused first choice doubled it again.
 PLACE_LINES = 3
 NEAREST = 2
 #: Fastest estimated candidates tried in turn until one samples within the limits.
@@ -542,7 +544,8 @@ class FetchPlanner:
         s_retreat, retreat_targets = line_poses(
             releases, translated(releases, destination.retreat)
         )
-        offsets = self._outside_zones(point, hull, destination.approach, lifted[0, :3, 3])
+        lift = lifted[0, :3, 3] if destination.base else None  # the handover: nearest first
+        offsets = self._outside_zones(point, hull, destination.approach, lift)
         places = [line_poses(translated(releases, offset), releases) for offset in offsets]
         batch = max(1, FOLLOW_ROWS // len(releases))  # place lines followed together
         (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
@@ -644,8 +647,8 @@ class FetchPlanner:
         Along the configured direction and the approach_directions around it, each the
         shortest clear one at least as long as configured. hull: points bounding the carried
         part around the tool point (part_hull), so that the joint-space carry segment never
-        starts or ends with the part near the person. The NEAREST shortest first, then the
-        rest by carry_estimate from the lift point.
+        starts or ends with the part near the person. Shortest first; with a lift point (a
+        tray slot's), the NEAREST shortest first, then the rest by carry_estimate from it.
         """
         offsets = []
         lengths = np.arange(float(np.linalg.norm(approach)), MAX_APPROACH, KNOT_SPACING / 2)
@@ -666,12 +669,14 @@ class FetchPlanner:
                 'outside the person zones'
             )
         nearest = sorted(offsets, key=lambda o: o[:2])
-        speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
-        rest = sorted(
-            nearest[NEAREST:],
-            key=lambda o: carry_estimate(lift, point + o[2], point, self.limits, speed),
-        )
-        return [offset for _, _, offset in nearest[:NEAREST] + rest]
+        if lift is not None:
+            speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
+            rest = sorted(
+                nearest[NEAREST:],
+                key=lambda o: carry_estimate(lift, point + o[2], point, self.limits, speed),
+            )
+            nearest = nearest[:NEAREST] + rest
+        return [offset for _, _, offset in nearest]
 
     def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
