@@ -641,7 +641,9 @@ class FetchPlanner:
             pairs += [(bound[k], g, options[k]) for k in np.argsort(bound)[:PAIRS_PER_GRASP]]
         return [(g, b) for _, g, b in sorted(pairs)]
 
-    def _outside_zones(self, point, hull, approach, lift) -> list:
+    def _outside_zones(
+        self, point: np.ndarray, hull: np.ndarray, approach: np.ndarray, lift: np.ndarray | None
+    ) -> list:
         """Approach offsets whose carry waypoint is outside every zone, in the order to try.
 
         Along the configured direction and the approach_directions around it, each the

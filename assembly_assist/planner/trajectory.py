@@ -234,16 +234,13 @@ BOUNDARY_RETRIES = 4
 #: maxima of a piece rarely coincide, so the shares add up to more than one and the sampled
 #: result is checked. `time_path` tries the sets in order and keeps the first whose samples
 #: keep every limit; the last (cautious) one it keeps regardless, and the caller slows it
-#: down when it breaks a limit (FetchPlanner does). The bolder set kept the limits on 98 % of
-#: the bundled cells' lines and made their fetches 0.2-0.45 s faster; giving the tangential
-#: term the whole acceleration, half of the lines broke a limit.
-PATH_SHARES = (
-    {'curvature': 0.7, 'acceleration': 0.85, 'jerk_third': 0.6, 'jerk_mixed': 0.8},
-    {'curvature': 0.7, 'acceleration': 0.7, 'jerk_third': 0.6, 'jerk_mixed': 0.6},
-)
-#: The set that fixes the blend speeds into and out of a path: the cautious one, which any
-#: set can meet (every set gives the same speed limit: curvature and jerk_third agree).
-CAUTIOUS_SHARES = PATH_SHARES[-1]
+#: down when it breaks a limit (FetchPlanner does). A bolder set only gives the tangential
+#: terms more (acceleration, jerk_mixed), so every set has the same speed limit and can meet
+#: blend speeds set by the cautious one. The bolder set kept the limits on 98 % of the bundled
+#: cells' lines and made their fetches 0.2-0.45 s faster; giving the tangential term the whole
+#: acceleration, half of the lines broke a limit.
+CAUTIOUS_SHARES = {'curvature': 0.7, 'acceleration': 0.7, 'jerk_third': 0.6, 'jerk_mixed': 0.6}
+PATH_SHARES = (dict(CAUTIOUS_SHARES, acceleration=0.85, jerk_mixed=0.8), CAUTIOUS_SHARES)
 
 
 @dataclass(frozen=True)
