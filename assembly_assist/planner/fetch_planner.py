@@ -108,17 +108,15 @@ ZONE_MARGIN = 0.02
 #: lengths tried at once (KNOT_SPACING / 2 apart), shortest first.
 MAX_APPROACH = 1.0
 ZONE_CHUNK = 8
-#: Carry waypoints (place lines) with candidates kept per slot and tray slot: the NEAREST
-#: shortest, then the quickest by `carry_estimate`. The shortest line is not always the
-#: fastest (one near a wrist singularity is slow), nor is one of the shortest: for a tray
-#: slot, the nearest clear points may lie beyond it as seen from the storage, so that joint
-#: 1 turns past the tray and back (the long column to tray_3 took 3.4 s longer). Over the 120
-#: tray fetches of both bundled cells (every slot, from home and from the handover) the
-#: quickest third line made 64 faster, none slower, the sum of their releases 2.5 % shorter.
-#: At the handover (one line, the nearest with candidates, nearest first) a second line
-#: gained nothing and doubled the cold planning time; ordering its farther points by the
-#: estimate gained nothing either, and a refused first choice doubled it again.
+#: Carry waypoints (place lines) with candidates kept per tray slot: the NEAREST nearest,
+#: then the quickest of the others by `carry_estimate`. The shortest line is not always the
+#: fastest (one near a wrist singularity is slow), and the nearest may lie beyond the tray as
+#: seen from the storage, joint 1 turning past it and back (the long column to tray_3: 3.1 s
+#: longer). Over the 120 tray fetches of both bundled cells the third line made 64 faster and
+#: none slower. The handover keeps one line, nearest first: a second line gained nothing and
+#: doubled the cold planning time, and the estimate's order made its first choice a refused one.
 PLACE_LINES = 3
+#: Of a tray slot's PLACE_LINES, those taken nearest first.
 NEAREST = 2
 #: Fastest estimated candidates tried in turn until one samples within the limits.
 ASSEMBLY_TRIES = 8
@@ -166,16 +164,18 @@ class Candidate:
     """One way through a fetch's fixed part (pre-grasp to retreat), in canonical turns.
 
     paths: approach, lift, place and retreat lines (JointPath); pieces: their (end, speed
-    cap) lists; blends: the tool speeds (m/s) leaving the lift and entering the place line;
-    carry: the sampled joint segment between them (positions, velocities, accelerations
-    at t = period, ..., its end); poses: the tool pose of each Cartesian
+    cap) lists; approach_timings: the approach's PathTiming per entry speed; timings: the
+    lift's, place's and retreat's (the lift leaving and the place entering at the carry's
+    blend speeds); carry: the sampled joint segment between them (positions, velocities,
+    accelerations at t = period, ..., its end); poses: the tool pose of each Cartesian
     waypoint; durations: the fixed part's duration (s) per approach entry speed (0: the free
     segment stops at the pre-grasp); low, high: each joint's extremes over the chain.
     """
 
     paths: tuple
     pieces: tuple
-    blends: tuple
+    approach_timings: dict
+    timings: tuple
     carry: object
     poses: dict
     durations: dict
@@ -189,15 +189,15 @@ class GraspSide(NamedTuple):
     """A grasp branch's approach and lift lines, timed (`FetchPlanner._grasp_side`).
 
     approach, lift: (JointPath, pieces); leave: the tool speed leaving the lift (m/s);
-    lift_timing: its PathTiming, None if it cannot be timed; approach_times: the approach's
-    duration (s) per entry speed it can be timed from.
+    lift_timing: its PathTiming, None if it cannot be timed; approach_timings: the
+    approach's PathTiming per entry speed it can be timed from.
     """
 
     approach: tuple
     lift: tuple
     leave: float
     lift_timing: object
-    approach_times: dict
+    approach_timings: dict
 
 
 class ReleaseSide(NamedTuple):
@@ -544,8 +544,13 @@ class FetchPlanner:
         s_retreat, retreat_targets = line_poses(
             releases, translated(releases, destination.retreat)
         )
-        lift = lifted[0, :3, 3] if destination.base else None  # the handover: nearest first
-        offsets = self._outside_zones(point, hull, destination.approach, lift)
+        offsets = self._outside_zones(point, hull, destination.approach)
+        if destination.base:  # a tray slot: the NEAREST nearest, then the quickest (PLACE_LINES)
+            lift = lifted[0, :3, 3]
+            offsets[NEAREST:] = sorted(
+                offsets[NEAREST:],
+                key=lambda o: carry_estimate(lift, point + o, point, self.limits, speed),
+            )
         places = [line_poses(translated(releases, offset), releases) for offset in offsets]
         batch = max(1, FOLLOW_ROWS // len(releases))  # place lines followed together
         (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
@@ -641,16 +646,13 @@ class FetchPlanner:
             pairs += [(bound[k], g, options[k]) for k in np.argsort(bound)[:PAIRS_PER_GRASP]]
         return [(g, b) for _, g, b in sorted(pairs)]
 
-    def _outside_zones(
-        self, point: np.ndarray, hull: np.ndarray, approach: np.ndarray, lift: np.ndarray | None
-    ) -> list:
-        """Approach offsets whose carry waypoint is outside every zone, in the order to try.
+    def _outside_zones(self, point: np.ndarray, hull: np.ndarray, approach: np.ndarray):
+        """Approach offsets whose carry waypoint is outside every zone, shortest first.
 
         Along the configured direction and the approach_directions around it, each the
         shortest clear one at least as long as configured. hull: points bounding the carried
         part around the tool point (part_hull), so that the joint-space carry segment never
-        starts or ends with the part near the person. Shortest first; with a lift point (a
-        tray slot's), the NEAREST shortest first, then the rest by carry_estimate from it.
+        starts or ends with the part near the person.
         """
         offsets = []
         lengths = np.arange(float(np.linalg.norm(approach)), MAX_APPROACH, KNOT_SPACING / 2)
@@ -670,15 +672,7 @@ class FetchPlanner:
                 f'no carry waypoint within {MAX_APPROACH} m of {point.round(3).tolist()} is '
                 'outside the person zones'
             )
-        nearest = sorted(offsets, key=lambda o: o[:2])
-        if lift is not None:
-            speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
-            rest = sorted(
-                nearest[NEAREST:],
-                key=lambda o: carry_estimate(lift, point + o[2], point, self.limits, speed),
-            )
-            nearest = nearest[:NEAREST] + rest
-        return [offset for _, _, offset in nearest]
+        return [offset for _, _, offset in sorted(offsets, key=lambda o: o[:2])]
 
     def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
@@ -746,15 +740,15 @@ class FetchPlanner:
             timing = time_path(lift[0], list(lift[1]), self.limits, period, end_speed=leave)
         except TrajectoryError:
             timing = None
-        approach_times = {}
+        approach_timings = {}
         for entry in {0.0, self._entry_speed(*approach)}:
             try:
-                approach_times[entry] = time_path(
+                approach_timings[entry] = time_path(
                     approach[0], list(approach[1]), self.limits, period, entry
-                ).duration
+                )
             except TrajectoryError:
                 continue  # too short to stop from that speed
-        return GraspSide(approach, lift, leave, timing, approach_times)
+        return GraspSide(approach, lift, leave, timing, approach_timings)
 
     def _release_side(self, place: tuple, retreat: tuple) -> ReleaseSide:
         """A release branch's place and retreat lines (turned next to a lift), timed."""
@@ -780,7 +774,7 @@ class FetchPlanner:
         duration per entry speed: its lines' and dwells' durations and the carry's at full
         limits (slowing it only makes it longer; a sample period less for the sampling).
         """
-        if grasp.lift_timing is None or release.timings is None or not grasp.approach_times:
+        if grasp.lift_timing is None or release.timings is None or not grasp.approach_timings:
             return None
         lines = (grasp.approach, grasp.lift, release.place, release.retreat)
         chain = np.concatenate([path.joints for path, _ in lines])
@@ -803,8 +797,8 @@ class FetchPlanner:
             low=bounds[0],
             high=bounds[1],
             durations={
-                entry: timed + least + dwell + time - 1e-9
-                for entry, time in grasp.approach_times.items()
+                entry: timed + least + dwell + timing.duration - 1e-9
+                for entry, timing in grasp.approach_timings.items()
             },
             time=lambda: self._pair(grasp, release, corners, dwell, poses, bounds, carry),
         )
@@ -859,10 +853,13 @@ class FetchPlanner:
         return Candidate(
             paths=tuple(path for path, _ in lines),
             pieces=tuple(pieces for _, pieces in lines),
-            blends=(grasp.leave, release.enter),
+            approach_timings=grasp.approach_timings,
+            timings=timed,
             carry=sampled,
             poses=poses,
-            durations={entry: rest + time for entry, time in grasp.approach_times.items()},
+            durations={
+                entry: rest + timing.duration for entry, timing in grasp.approach_timings.items()
+            },
             low=bounds[0],
             high=bounds[1],
         )
@@ -1188,23 +1185,25 @@ class FetchPlanner:
     def _fixed_samples(self, candidate: Candidate, entry: float) -> tuple:
         """Sampled approach, lift, carry, place and retreat (cached per entry speed).
 
-        The approach and retreat are slowed (by SLOWER) until their samples keep every joint
-        limit; the lift and place lines keep the speeds the carry blends at, and fail
-        (TrajectoryError: the planner takes its next candidate) if they break one.
+        The lines as the candidate timed them. The approach and retreat (both ending at rest)
+        are slowed (by SLOWER) until their samples keep every joint limit; the lift and place
+        lines keep the speeds the carry blends at, and fail (TrajectoryError: the planner
+        takes its next candidate) if they break one.
         """
         if entry not in candidate.samples:
             period = self.workcell.sample_period
-            leave, enter = candidate.blends
-            speeds = ((entry, 0.0), (0.0, leave), (enter, 0.0), (0.0, 0.0))
+            timings = (candidate.approach_timings[entry], *candidate.timings)
             sampled = []
-            for i, (path, pieces, (first, last)) in enumerate(
-                zip(candidate.paths, candidate.pieces, speeds)
+            for i, (path, pieces, timing) in enumerate(
+                zip(candidate.paths, candidate.pieces, timings)
             ):
                 retimed = i in (0, 3)
                 for k in range(SLOWDOWNS if retimed else 1):
-                    timing = time_path(
-                        path, list(pieces), self.limits, period, first, SLOWER**k, last
-                    )
+                    if k:
+                        start = entry if i == 0 else 0.0
+                        timing = time_path(
+                            path, list(pieces), self.limits, period, start, SLOWER**k
+                        )
                     samples = sample_path(path, timing, period)[1:]
                     if within_joint_limits(samples, self.limits, period):
                         break
