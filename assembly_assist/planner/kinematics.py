@@ -295,9 +295,17 @@ def rotation_error(actual: np.ndarray, target: np.ndarray) -> np.ndarray:
     )
 
 
-#: Newton steps per knot of follow_path: from the previous knot's solution (extrapolated) a
-#: knot a few centimetres on converges in two or three; more means the path is leaving reach.
+#: Damped least-squares steps at most that refine a knot of follow_path: from a predicted
+#: knot one or two; more means the path is leaving reach.
 KNOT_ITERATIONS = 8
+#: A predicted knot further than this from its target (m, rad) is off its path: the path
+#: leaves reach, or turns too sharply for its knots (the planner's 2 cm knots miss by 0.5 mm
+#: in median, 4 mm at most, in the bundled cells).
+PREDICTION_MISS = 1e-2
+#: Slack (rad) of follow_path's early tests of the predicted knots (the exact tests follow).
+PREDICTION_SLACK = 1e-2
+#: Damping of the least-squares steps.
+DAMPING = np.eye(6) * 1e-6
 
 
 def follow_path(
@@ -310,68 +318,101 @@ def follow_path(
 ) -> tuple:
     """Dense IK along paths: joints (C, K, 6) reaching targets (C, K, 4, 4) from start (C, 6).
 
-    Each knot is solved by damped least squares from the previous knot's solution (first
-    knot: start), so the solutions stay on start's branch. Returns the joints and, per path,
-    whether every knot converged within the settings' tolerances, stayed within the limits
-    and away from singularities, and moved no joint more than max_step (rad) between knots
-    (a larger step means the solution jumped to another branch).
+    The first knot is solved from start; each next knot is predicted by one damped
+    least-squares step from the previous knot's prediction (a step that also takes up that
+    knot's residual), so the solutions stay on start's branch; then every predicted knot is
+    refined at once (`refine`), in one batch: few Jacobians for many knots. Returns the
+    joints and, per path, whether every knot converged within the settings' tolerances,
+    stayed within the limits and away from singularities, and moved no joint more than
+    max_step (rad) between knots (a larger step means the solution jumped to another branch).
 
     Each path is solved on its own (its result does not depend on the others in the batch)
-    and given up at its first failing knot; the joints of a failed path are undefined.
+    and given up at its first knot whose prediction misses it by PREDICTION_MISS or fails a
+    test above by PREDICTION_SLACK (knots must be close enough for one step to come near:
+    the old rule, solving each knot to convergence first, was 1.5-2 times slower, most of it
+    on paths that fail); the joints of a failed path are undefined.
     knots: the number of knots (C,) of each path (None: all K); a path's joints after its
     last knot repeat its last knot's.
     """
     count, total = targets.shape[:2]
     lengths = np.full(count, total) if knots is None else np.asarray(knots)
-    q = np.array(start, dtype=np.float64)
-    previous = q.copy()
     joints = np.empty((count, total, 6))
-    ok = np.ones(count, dtype=bool)
-    damping = np.eye(6) * 1e-6
-    tight = np.array([settings.position_tolerance, settings.rotation_tolerance])
-    for k in range(total):
-        rows = np.flatnonzero(ok & (k < lengths))
+    q = np.array(start, dtype=np.float64)
+    alive = refine(arm, q, targets[:, 0], settings)
+    joints[:, 0] = q
+    for k in range(1, total):
+        rows = np.flatnonzero(alive & (k < lengths))
         if not len(rows):
-            joints[:, k:] = q[:, None]
             break
-        x = q[rows] + (q[rows] - previous[rows]) if k > 1 else q[rows].copy()
-        pending = np.arange(len(rows))  # rows of x whose knot has not converged yet
-        for _ in range(min(settings.iterations, KNOT_ITERATIONS)):
-            if not len(pending):
-                break
-            matrix, tool = jacobian(arm, x[pending])
-            goal = targets[rows[pending], k]
-            error = np.concatenate(
-                [
-                    goal[:, :3, 3] - tool[:, :3, 3],
-                    rotation_error(tool[:, :3, :3], goal[:, :3, :3]),
-                ],
-                axis=-1,
-            )
-            sizes = np.stack(
-                [np.linalg.norm(error[:, :3], axis=-1), np.linalg.norm(error[:, 3:], axis=-1)],
-                axis=-1,
-            )
-            moving = ~(sizes <= 0.1 * tight).all(axis=-1)
-            pending, matrix, error, sizes = (
-                pending[moving],
-                matrix[moving],
-                error[moving],
-                sizes[moving],
-            )
-            square = matrix @ matrix.swapaxes(-1, -2) + damping
-            step = matrix.swapaxes(-1, -2) @ np.linalg.solve(square, error[..., None])
-            x[pending] += step[..., 0]
-        else:
-            # out of iterations: the last evaluated error must be within the tolerances
-            missed = pending[~(sizes <= tight).all(axis=-1)]
-            ok[rows[missed]] = False
-        good = np.all(np.isfinite(x), axis=-1) & within_limits(arm, x)
-        good &= ~near_singular(x, settings.singularity_margin)
-        if k:
-            good &= np.abs(x - q[rows]).max(axis=-1) <= max_step
-        ok[rows] &= good
-        previous[rows] = q[rows]
+        matrix, tool = jacobian(arm, q[rows])
+        close = np.abs(_pose_error(tool, targets[rows, k - 1])).max(axis=-1) <= PREDICTION_MISS
+        alive[rows[~close]] = False
+        rows, matrix, tool = rows[close], matrix[close], tool[close]
+        x = q[rows] + _least_squares_step(matrix, _pose_error(tool, targets[rows, k]))
+        alive[rows] &= _valid(arm, x, settings, PREDICTION_SLACK) & (
+            np.abs(x - q[rows]).max(axis=-1) <= max_step + PREDICTION_SLACK
+        )
         q[rows] = x
-        joints[:, k] = q
+        joints[rows, k] = x
+    inside = np.arange(total) < lengths[:, None]
+    solved = inside & alive[:, None]
+    refined = joints[solved]
+    converged = refine(arm, refined, targets[solved], settings)
+    joints[solved] = refined
+    good = np.ones((count, total), dtype=bool)
+    good[solved] = converged & _valid(arm, refined, settings, 0.0)
+    last = joints[np.arange(count), lengths - 1]
+    joints = np.where(inside[..., None], joints, last[:, None])  # after a path's last knot
+    ok = alive & good.all(axis=1)
+    rows = np.flatnonzero(ok)
+    ok[rows] = (np.abs(np.diff(joints[rows], axis=1)) <= max_step).all(axis=(1, 2))
     return joints, ok
+
+
+def refine(arm: Arm, x: np.ndarray, targets: np.ndarray, settings: IKSettings) -> np.ndarray:
+    """Damped least squares on joints x (N, 6) in place towards targets (N, 4, 4).
+
+    Each row stops within a tenth of the settings' tolerances, or after KNOT_ITERATIONS
+    steps; returns whether each row ended within the tolerances.
+    """
+    tight = np.array([settings.position_tolerance, settings.rotation_tolerance])
+    converged = np.zeros(len(x), dtype=bool)
+    pending = np.arange(len(x))
+    for step in range(KNOT_ITERATIONS + 1):
+        if not len(pending):
+            break
+        matrix, tool = jacobian(arm, x[pending])
+        error = _pose_error(tool, targets[pending])
+        sizes = np.stack(
+            [np.linalg.norm(error[:, :3], axis=-1), np.linalg.norm(error[:, 3:], axis=-1)],
+            axis=-1,
+        )
+        converged[pending] = (sizes <= tight).all(axis=-1)
+        moving = ~(sizes <= 0.1 * tight).all(axis=-1)
+        if step == KNOT_ITERATIONS:
+            break
+        pending, matrix, error = pending[moving], matrix[moving], error[moving]
+        x[pending] += _least_squares_step(matrix, error)
+    return converged
+
+
+def _pose_error(tool: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """Position and rotation errors (..., 6) from tool poses to goals (..., 4, 4)."""
+    position = goal[..., :3, 3] - tool[..., :3, 3]
+    return np.concatenate([position, rotation_error(tool[..., :3, :3], goal[..., :3, :3])], -1)
+
+
+def _least_squares_step(matrix: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """Damped least-squares joint steps (N, 6) for Jacobians (N, 6, 6) and errors (N, 6)."""
+    square = matrix @ matrix.swapaxes(-1, -2) + DAMPING
+    return (matrix.swapaxes(-1, -2) @ np.linalg.solve(square, error[..., None]))[..., 0]
+
+
+def _valid(arm: Arm, x: np.ndarray, settings: IKSettings, slack: float) -> np.ndarray:
+    """True where joints x (N, 6) are finite, within the limits and away from singularities."""
+    inside = np.all((x >= arm.lower - slack) & (x <= arm.upper + slack), axis=-1)
+    return (
+        np.all(np.isfinite(x), axis=-1)
+        & inside
+        & ~near_singular(x, settings.singularity_margin - slack)
+    )

@@ -227,3 +227,24 @@ def test_follow_path_fails_a_path_into_a_wrist_singularity(arm):
     paths = np.array([joint_line(arm, HOME, folded, 15), joint_line(arm, HOME, HOME + 0.1, 15)])
     _, ok = kinematics.follow_path(arm, paths, np.array([HOME, HOME]), SETTINGS, 0.5)
     assert ok.tolist() == [False, True]
+
+
+def test_follow_path_gives_up_a_path_out_of_reach_and_keeps_the_others(arm):
+    reachable = joint_line(arm, HOME, HOME + 0.1, 15)
+    away = reachable.copy()
+    away[8:, :3, 3] *= 3.0  # the second half leaves the arm's reach
+    joints, ok = kinematics.follow_path(
+        arm, np.array([away, reachable]), np.array([HOME, HOME]), SETTINGS, 0.5
+    )
+    assert ok.tolist() == [False, True]
+    alone, _ = kinematics.follow_path(arm, reachable[None], HOME[None], SETTINGS, 0.5)
+    assert np.array_equal(alone[0], joints[1])
+
+
+def test_follow_path_fails_a_path_whose_knots_are_too_far_apart(arm):
+    """A joint moving more than max_step between knots means another IK branch."""
+    path = joint_line(arm, HOME, HOME + np.array([0.0, 0.0, 0.0, 0.6, 0.0, 0.0]), 5)
+    _, strict = kinematics.follow_path(arm, path[None], HOME[None], SETTINGS, 0.1)
+    joints, loose = kinematics.follow_path(arm, path[None], HOME[None], SETTINGS, 0.2)
+    assert strict.tolist() == [False] and loose.tolist() == [True]
+    assert np.abs(np.diff(joints[0], axis=0)).max() == pytest.approx(0.15, abs=1e-3)
