@@ -100,7 +100,9 @@ MIN_PIECE = 0.06
 PAIRS_PER_GRASP = 2
 MAX_PAIRS = 12
 #: Paths of dense IK solved in one batch: the place lines of the next carry waypoints are
-#: followed together up to about this many (below it numpy's per-call cost dominates).
+#: followed together up to about this many (below it numpy's per-call cost dominates),
+#: except the first batch: only the lines the destination keeps (1 or PLACE_LINES), as those
+#: often serve (the columns' first line does: six lines at once were 1.7 times the IK work).
 FOLLOW_ROWS = 128
 #: Margin (m) by which the carry waypoint keeps the part outside the person zones.
 ZONE_MARGIN = 0.02
@@ -553,9 +555,10 @@ class FetchPlanner:
             )
         places = [line_poses(translated(releases, offset), releases) for offset in offsets]
         batch = max(1, FOLLOW_ROWS // len(releases))  # place lines followed together
+        first = PLACE_LINES if destination.base else 1  # as many as serve (FOLLOW_ROWS)
         (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
             self.arm,
-            [retreat_targets] + [targets[:, ::-1] for _, targets in places[:batch]],
+            [retreat_targets] + [targets[:, ::-1] for _, targets in places[:first]],
             release_joints,
             settings,
         )
