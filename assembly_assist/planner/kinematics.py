@@ -328,9 +328,9 @@ def follow_path(
 
     Each path is solved on its own (its result does not depend on the others in the batch)
     and given up at its first knot whose prediction misses it by PREDICTION_MISS or fails a
-    test above by PREDICTION_SLACK (knots must be close enough for one step to come near:
-    the old rule, solving each knot to convergence first, was 1.5-2 times slower, most of it
-    on paths that fail); the joints of a failed path are undefined.
+    test above by PREDICTION_SLACK (knots must be close enough for one step to come near;
+    solving each knot to convergence before the next took 1.4 times as long over the bundled
+    cold plans, most of it on paths that fail); the joints of a failed path are undefined.
     knots: the number of knots (C,) of each path (None: all K); a path's joints after its
     last knot repeat its last knot's.
     """
