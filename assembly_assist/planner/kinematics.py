@@ -373,12 +373,14 @@ def refine(arm: Arm, x: np.ndarray, targets: np.ndarray, settings: IKSettings) -
     """Damped least squares on joints x (N, 6) in place towards targets (N, 4, 4).
 
     Each row stops within a tenth of the settings' tolerances, or after KNOT_ITERATIONS
-    steps; returns whether each row ended within the tolerances.
+    steps (the settings' iterations if fewer); returns whether each row ended within the
+    tolerances.
     """
     tight = np.array([settings.position_tolerance, settings.rotation_tolerance])
     converged = np.zeros(len(x), dtype=bool)
     pending = np.arange(len(x))
-    for step in range(KNOT_ITERATIONS + 1):
+    steps = min(settings.iterations, KNOT_ITERATIONS)
+    for step in range(steps + 1):
         if not len(pending):
             break
         matrix, tool = jacobian(arm, x[pending])
@@ -389,7 +391,7 @@ def refine(arm: Arm, x: np.ndarray, targets: np.ndarray, settings: IKSettings) -
         )
         converged[pending] = (sizes <= tight).all(axis=-1)
         moving = ~(sizes <= 0.1 * tight).all(axis=-1)
-        if step == KNOT_ITERATIONS:
+        if step == steps:
             break
         pending, matrix, error = pending[moving], matrix[moving], error[moving]
         x[pending] += _least_squares_step(matrix, error)
