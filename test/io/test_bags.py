@@ -52,10 +52,11 @@ def check_complete(bag, count):
         assert reader.get_header().profile == 'ros2'
         summary = reader.get_summary()
         assert summary.statistics.message_count == count
-        assert summary.chunk_indexes, 'no chunk index in the summary'
+        # a bag killed within its first message recovers empty: no chunk, schema or channel
+        assert summary.chunk_indexes or not count, 'no chunk index in the summary'
         assert all(index.message_index_offsets for index in summary.chunk_indexes), \
             'a chunk without message indexes'
-        assert {s.encoding for s in summary.schemas.values()} == {'ros2msg'}
+        assert {s.encoding for s in summary.schemas.values()} == ({'ros2msg'} if count else set())
         assert all({'offered_qos_profiles', 'topic_type_hash'} <= set(c.metadata)
                    for c in summary.channels.values())
         texts = [(channel.topic, decode_string(message.data))
@@ -437,3 +438,28 @@ def test_the_bag_of_a_running_recorder_is_not_recovered(tmp_path):
     assert not report.recovered and 'running recorder' in report.error
     recorder.close()
     assert recover_unfinished(tmp_path) == []
+
+
+def test_a_bag_cut_within_its_first_message_recovers_empty_and_valid(tmp_path):
+    """Killed while writing its first message (the random kills above can land there), a bag
+    recovers with no message, and both readers accept it; cut later, with the whole messages."""
+    kill_recorder(tmp_path / 'whole', 'idle', 3)  # idle after its last message
+    [bag] = (tmp_path / 'whole').iterdir()
+    [mcap] = bag.glob('*.mcap')
+    data = mcap.read_bytes()
+    counts = set()
+    for cut in range(8, len(data), 40):
+        directory = tmp_path / f'cut_{cut}'
+        copy = directory / bag.name
+        copy.mkdir(parents=True)
+        (copy / 'metadata.yaml').write_bytes((bag / 'metadata.yaml').read_bytes())
+        (copy / mcap.name).write_bytes(data[:cut])
+        [report] = recover_unfinished(directory)
+        assert report.recovered and not report.error, report
+        count = yaml.safe_load((copy / 'metadata.yaml').read_text())[
+            'rosbag2_bagfile_information']['message_count']
+        texts = check_complete(copy, count)
+        written = [(PREDICTION, 'NOOP')] + [(PRIMARY, t) for t in ('cl', 'cr', 's1l')]
+        assert texts == written[:count]
+        counts.add(count)
+    assert min(counts) == 0 and max(counts) == 4
