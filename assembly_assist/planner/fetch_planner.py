@@ -41,9 +41,10 @@ candidates of a slot and destination: of each carry waypoint the first MAX_PAIRS
 in carry time, that pass (`ServedLine`), cached. A pair is timed only when a plan needs it:
 a plan shifts each candidate by whole turns next to the start, adds the free segment from
 the actual start, and keeps the shortest total duration, sorted by a lower bound (the free
-segment's, plus the fixed part's, or for a pair not timed yet its lines' and its carry's
-before any slowing near the person), so few free segments and pairs are timed; when the best
-fails validation, the next is tried.
+segment's, plus the fixed part's, or for a pair not timed yet its lines' by the bolder
+shares, unchecked (`trajectory.PathTimer`), and its carry's before any slowing near the
+person), so few free segments and pairs are timed; when the best fails validation, the next
+is tried.
 Plain Python: no ROS imports here.
 """
 
@@ -67,6 +68,7 @@ from assembly_assist.planner.kinematics import FINGER_NAMES, JOINT_NAMES, Arm
 from assembly_assist.planner.trajectory import (
     JointPath,
     Limits,
+    PathTimer,
     Trajectory,
     TrajectoryError,
     Waypoint,
@@ -191,8 +193,9 @@ class GraspSide(NamedTuple):
     """A grasp branch's approach and lift lines, timed (`FetchPlanner._grasp_side`).
 
     approach, lift: (JointPath, pieces); leave: the tool speed leaving the lift (m/s);
-    lift_timing: its PathTiming, None if it cannot be timed; approach_timings: the
-    approach's PathTiming per entry speed it can be timed from.
+    lift_timing: its PathTimer, None if it cannot be timed; approach_timings: the
+    approach's PathTimer per entry speed it may be timed from. A timer's bound serves the
+    pairs' lower bounds; its timing (which samples the line) is found when a pair is timed.
     """
 
     approach: tuple
@@ -206,7 +209,7 @@ class ReleaseSide(NamedTuple):
     """A release branch's place and retreat lines, timed (`FetchPlanner._release_side`).
 
     place, retreat: (JointPath, pieces); enter: the tool speed entering the place line
-    (m/s); timings: their PathTimings, None if either cannot be timed.
+    (m/s); timings: their PathTimers (as GraspSide's), None if either cannot be timed.
     """
 
     place: tuple
@@ -740,13 +743,13 @@ class FetchPlanner:
         period = self.workcell.sample_period
         leave = self._entry_speed(*lift, at_end=True)
         try:
-            timing = time_path(lift[0], list(lift[1]), self.limits, period, end_speed=leave)
+            timing = PathTimer(lift[0], list(lift[1]), self.limits, period, end_speed=leave)
         except TrajectoryError:
             timing = None
         approach_timings = {}
         for entry in {0.0, self._entry_speed(*approach)}:
             try:
-                approach_timings[entry] = time_path(
+                approach_timings[entry] = PathTimer(
                     approach[0], list(approach[1]), self.limits, period, entry
                 )
             except TrajectoryError:
@@ -759,8 +762,8 @@ class FetchPlanner:
         enter = self._entry_speed(*place)
         try:
             timings = (
-                time_path(place[0], list(place[1]), self.limits, period, enter),
-                time_path(retreat[0], list(retreat[1]), self.limits, period),
+                PathTimer(place[0], list(place[1]), self.limits, period, enter),
+                PathTimer(retreat[0], list(retreat[1]), self.limits, period),
             )
         except TrajectoryError:
             timings = None
@@ -774,8 +777,8 @@ class FetchPlanner:
         grasp: from _grasp_side; release: from _release_side, turned next to its lift. None
         when its chain leaves the joint limits, a line or the carry cannot be timed, or the
         carry tilts the part too far (at TILT_SAMPLES samples). The lower bound of its
-        duration per entry speed: its lines' and dwells' durations and the carry's at full
-        limits (slowing it only makes it longer; a sample period less for the sampling).
+        duration per entry speed: its lines' bounds (`PathTimer.bound`), the dwells, and the
+        carry's at full limits (slowing it only makes it longer; a period less for sampling).
         """
         if grasp.lift_timing is None or release.timings is None or not grasp.approach_timings:
             return None
@@ -793,15 +796,15 @@ class FetchPlanner:
         if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
             return None
         least = max(carry.duration - self.workcell.sample_period, 0.0)
-        timed = grasp.lift_timing.duration + sum(t.duration for t in release.timings)
+        timed = grasp.lift_timing.bound + sum(t.bound for t in release.timings)
         bounds = chain.min(axis=0), chain.max(axis=0)
         return Pending(
             paths=(grasp.approach[0],),
             low=bounds[0],
             high=bounds[1],
             durations={
-                entry: timed + least + dwell + timing.duration - 1e-9
-                for entry, timing in grasp.approach_timings.items()
+                entry: timed + least + dwell + timer.bound - 1e-9
+                for entry, timer in grasp.approach_timings.items()
             },
             time=lambda: self._pair(grasp, release, corners, dwell, poses, bounds, carry),
         )
@@ -827,11 +830,24 @@ class FetchPlanner:
         """The candidate joining a grasp branch's lines to a release branch's, or None.
 
         grasp, release, carry: as _pending found them; bounds: each joint's (low, high) over
-        the chain. The carry is slowed where the
-        part would move too fast near the person (`_carry_samples`), with softer limits or
-        slower as a whole if that breaks a joint limit.
+        the chain. The lines get their timings (`PathTimer.timing`; an approach entry speed
+        that cannot be timed is dropped). The carry is slowed where the part would move too
+        fast near the person (`_carry_samples`), with softer limits or slower as a whole if
+        that breaks a joint limit.
         """
         period = self.workcell.sample_period
+        try:
+            timed = (grasp.lift_timing.timing(), *(t.timing() for t in release.timings))
+        except TrajectoryError:
+            return None
+        approach_timings = {}
+        for entry, timer in grasp.approach_timings.items():
+            try:
+                approach_timings[entry] = timer.timing()
+            except TrajectoryError:
+                continue  # too short to stop from that speed
+        if not approach_timings:
+            return None
         lines = (grasp.approach, grasp.lift, release.place, release.retreat)
         q_lift = grasp.lift[0].joints[-1]
         softer = replace(
@@ -851,18 +867,15 @@ class FetchPlanner:
         else:
             return None
         sampled[0][-1] = release.place[0].joints[0]
-        timed = (grasp.lift_timing, *release.timings)
         rest = sum(t.duration for t in timed) + len(sampled[0]) * period + dwell
         return Candidate(
             paths=tuple(path for path, _ in lines),
             pieces=tuple(pieces for _, pieces in lines),
-            approach_timings=grasp.approach_timings,
+            approach_timings=approach_timings,
             timings=timed,
             carry=sampled,
             poses=poses,
-            durations={
-                entry: rest + timing.duration for entry, timing in grasp.approach_timings.items()
-            },
+            durations={entry: rest + t.duration for entry, t in approach_timings.items()},
             low=bounds[0],
             high=bounds[1],
         )

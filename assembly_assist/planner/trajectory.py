@@ -344,14 +344,62 @@ def time_path(
     backward pass at the piece's acceleration over its length). The limits come from the
     first set of PATH_SHARES whose sampled path keeps every joint limit, else the last set.
     """
-    for shares in PATH_SHARES[:-1]:
-        try:
-            timing = _time_path(path, pieces, limits, period, start_speed, slow, end_speed, shares)
-        except TrajectoryError:
-            continue
-        if within_joint_limits(sample_path(path, timing, period)[1:], limits, period):
-            return timing
-    return _time_path(path, pieces, limits, period, start_speed, slow, end_speed, CAUTIOUS_SHARES)
+    return PathTimer(path, pieces, limits, period, start_speed, slow, end_speed).timing()
+
+
+class PathTimer:
+    """time_path of one path, its check of the samples deferred until the timing is wanted.
+
+    bound: the duration with the first set of PATH_SHARES that times the path at all, a lower
+    bound of time_path's (a bolder set only raises the acceleration and jerk of the pieces)
+    that costs no sampling; timing(): time_path's timing, found on first use. Raises
+    TrajectoryError, as time_path, when no set times the path.
+    """
+
+    def __init__(
+        self,
+        path: JointPath,
+        pieces: list,
+        limits: Limits,
+        period: float,
+        start_speed: float = 0.0,
+        slow: float = 1.0,
+        end_speed: float = 0.0,
+    ):
+        """The first timing by PATH_SHARES (the last set's raises TrajectoryError)."""
+        self._arguments = (path, pieces, limits, period, start_speed, slow, end_speed)
+        self._timing = None
+        for index, shares in enumerate(PATH_SHARES):
+            try:
+                self._first = (index, _time_path(*self._arguments, shares))
+                break
+            except TrajectoryError:
+                if index == len(PATH_SHARES) - 1:
+                    raise
+        self.bound = self._first[1].duration
+
+    def timing(self) -> PathTiming:
+        """time_path's timing (TrajectoryError if the last set cannot time the path).
+
+        The first set's whose samples keep every joint limit, else the last set's.
+        """
+        if self._timing is None:
+            path, _, limits, period = self._arguments[:4]
+            index, timing = self._first
+            while index < len(PATH_SHARES) - 1:
+                if timing is not None and within_joint_limits(
+                    sample_path(path, timing, period)[1:], limits, period
+                ):
+                    break
+                index += 1
+                try:
+                    timing = _time_path(*self._arguments, PATH_SHARES[index])
+                except TrajectoryError:
+                    if index == len(PATH_SHARES) - 1:
+                        raise
+                    timing = None
+            self._timing = timing
+        return self._timing
 
 
 def _time_path(

@@ -202,6 +202,28 @@ def test_time_path_falls_back_to_the_cautious_shares_when_the_bolder_break_a_lim
     assert timing.duration == cautious.duration
 
 
+def test_a_path_timer_bounds_without_sampling_and_times_as_time_path(monkeypatch):
+    """Its bound is the bolder shares' duration, found without sampling the path; its timing,
+    sampled once on first use, is time_path's, the cautious one's when the bolder break a
+    limit."""
+    path, pieces = bent_path(), [(0.2, np.inf)]
+    sampled = []
+    original = paths.sample_path
+    monkeypatch.setattr(paths, 'sample_path', lambda *a: sampled.append(a) or original(*a))
+    reckless = dict(CAUTIOUS_SHARES, acceleration=4.0, jerk_mixed=4.0)
+    for shares in (paths.PATH_SHARES, (reckless, CAUTIOUS_SHARES)):
+        monkeypatch.setattr(paths, 'PATH_SHARES', shares)
+        timer = paths.PathTimer(path, pieces, LIMITS, PERIOD)
+        bold = paths._time_path(path, pieces, LIMITS, PERIOD, 0.0, 1.0, 0.0, shares[0])
+        assert timer.bound == bold.duration and not sampled
+        timing = timer.timing()
+        assert timer.timing() is timing and len(sampled) == 1
+        assert timing.duration == time_path(path, pieces, LIMITS, PERIOD).duration
+        assert timer.bound <= timing.duration
+        sampled.clear()
+    assert timer.bound < timing.duration  # the reckless shares' timing was not kept
+
+
 def test_splines_solved_at_once_equal_those_solved_one_by_one_and_shift_whole():
     rng = np.random.default_rng(3)
     s, grid = np.linspace(0.0, 0.2, 11), np.linspace(0.0, 0.2, 57)
