@@ -401,11 +401,29 @@ def test_whole_demonstrations_sent_a_millisecond_apart_give_the_offline_predicti
     assert node.stop() == 0
 
 
+def connected(probe, key, tries=20):
+    """Wait until the node takes messages of ``key``'s topic: an undeclared token, repeated
+    until the node answers it (rejected, nothing changes). Matching is found on each side on
+    its own: the probe's publisher may see the node's subscription before the node's reader
+    knows the publisher, and a reader drops what a writer it does not know yet sends."""
+    for _ in range(tries):
+        statuses = len(probe.statuses)
+        probe.publish(key, 'no_such_action')
+        if probe.spin_until(lambda seen=statuses: len(probe.statuses) > seen, 1.0):
+            assert probe.statuses[-1]['message'].startswith('rejected')
+            return
+    raise AssertionError(f'the node takes nothing on {TOPICS[key]}')
+
+
 def test_a_burst_of_a_whole_session_at_full_speed_arrives_complete_and_in_order(
         start_node, probe, model, model_path, held_out, task, tmp_path):
     node = start_node('--ros-args', '-p', f'model:={model_path}', '--log-level', 'warn',
                       '-p', f'record_dir:={tmp_path / "bags"}')
     started(probe, 'primary_action_topic', 'secondary_action_topic')
+    for key in ('primary_action_topic', 'secondary_action_topic'):
+        connected(probe, key)   # else a burst on a topic the node has not matched yet is lost
+    probe.spin_until(lambda: False, 0.2)                # an answer to a repeated try, if late
+    rejected = probe.statuses[-1]['rejected']
     before = len(probe.statuses)
     for token in held_out.tokens:                       # no pause at all
         probe.publish(role(task, token), token)
@@ -413,7 +431,7 @@ def test_a_burst_of_a_whole_session_at_full_speed_arrives_complete_and_in_order(
     expected = offline_texts(model, held_out.tokens)
     assert [s['prediction'] for s in live if not s['message'].startswith('secondary')] == \
         expected[1:]
-    assert live[-1]['lost'] == '0' and live[-1]['rejected'] == '0'
+    assert live[-1]['lost'] == '0' and live[-1]['rejected'] == rejected
     assert node.stop() == 0
     [demo] = read_session_bags(tmp_path / 'bags', task)
     assert demo.tokens == held_out.tokens
