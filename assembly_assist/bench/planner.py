@@ -53,37 +53,46 @@ def run(args=None) -> int:
 
 
 def print_planning_times(planner: FetchPlanner) -> None:
-    """Cold (slot uncached) and warm planning times of a fetch of each part, from home."""
+    """Cold (slot uncached, then its part too) and warm planning times of each part's fetch."""
     print(
         f'task {planner.task}: planning time from home to the handover (ms), '
-        f'{COLD_RUNS} cold / {WARM_RUNS} warm runs'
+        f'{COLD_RUNS} cold / {WARM_RUNS} warm runs; cold: the slot uncached (the release side '
+        "that its part's slots share kept), part cold: that too"
     )
-    print(f'  {"part":<14}{"cold med":>9}{"cold p99":>9}{"warm med":>9}{"warm p99":>9}')
+    print(
+        f'  {"part":<14}{"cold med":>9}{"cold p99":>9}{"part med":>9}{"part p99":>9}'
+        f'{"warm med":>9}{"warm p99":>9}'
+    )
     for part in planner.parts:
-        cold, warm = plan_times(planner, part)
+        cold, part_cold, warm = plan_times(planner, part)
         print(
             f'  {part:<14}{np.median(cold):9.1f}{np.percentile(cold, 99):9.1f}'
+            f'{np.median(part_cold):9.1f}{np.percentile(part_cold, 99):9.1f}'
             f'{np.median(warm):9.1f}{np.percentile(warm, 99):9.1f}'
         )
 
 
 def plan_times(planner: FetchPlanner, part: str) -> tuple:
-    """Planning times (ms) from home (slot 0), the slot's IK and candidates uncached, cached."""
+    """Planning times (ms) from home (slot 0): the slot uncached, its part too, all cached."""
     spec = planner.parts[part]
     slot = spec.slots[0].name
-    cold, warm = [], []
-    for _ in tqdm(range(COLD_RUNS), desc=f'{part} cold', leave=False, disable=None):
-        planner.grasps.pop((planner.task, part, slot))
-        for key in [k for k in planner.cache if k[:3] == (planner.task, part, slot)]:
-            planner.cache.pop(key)
-        started = time.perf_counter()
-        planner.plan(part, slot=0)
-        cold.append(1e3 * (time.perf_counter() - started))
+    times = {'cold': [], 'part': [], 'warm': []}
+    for kind in ('cold', 'part'):
+        for _ in tqdm(range(COLD_RUNS), desc=f'{part} {kind}', leave=False, disable=None):
+            planner.grasps.pop((planner.task, part, slot))
+            for key in [k for k in planner.cache if k[:3] == (planner.task, part, slot)]:
+                planner.cache.pop(key)
+            if kind == 'part':
+                for key in [k for k in planner.releases if k[:2] == (planner.task, part)]:
+                    planner.releases.pop(key)
+            started = time.perf_counter()
+            planner.plan(part, slot=0)
+            times[kind].append(1e3 * (time.perf_counter() - started))
     for _ in tqdm(range(WARM_RUNS), desc=f'{part} warm', leave=False, disable=None):
         started = time.perf_counter()
         planner.plan(part, slot=0)
-        warm.append(1e3 * (time.perf_counter() - started))
-    return np.array(cold), np.array(warm)
+        times['warm'].append(1e3 * (time.perf_counter() - started))
+    return tuple(np.array(times[kind]) for kind in ('cold', 'part', 'warm'))
 
 
 def lower_bound(trajectory: FetchTrajectory, velocity: np.ndarray) -> float:

@@ -38,7 +38,9 @@ Choosing: the grasp rotations times the IK branches of the grasp (random-restart
 with the IK branches of the release poses of the same rotation (the part turned by the slot
 yaws' difference or half a turn more: a box is the same after half a turn), are the
 candidates of a slot and destination: of each carry waypoint the first MAX_PAIRS pairs, nearest
-in carry time, that pass (`ServedLine`), cached. A pair is timed only when a plan needs it:
+in carry time, that pass (`ServedLine`), cached. The release branches and the lines followed
+from them are shared by the slots of a part at one yaw with the same grasp rotations
+(`SharedRelease`). A pair is timed only when a plan needs it:
 a plan shifts each candidate by whole turns next to the start, adds the free segment from
 the actual start, and keeps the shortest total duration, sorted by a lower bound (the free
 segment's, plus the fixed part's, or for a pair not timed yet its lines' by the bolder
@@ -234,6 +236,24 @@ class Pending:
     time: Callable[[], Candidate | None]
 
 
+@dataclass(eq=False)
+class SharedRelease:
+    """A part's release branches at a destination, and the lines followed from them.
+
+    The same for every storage slot of the part at the same yaw whose grasps have the same
+    rotations (the release poses are the grasps' rotations turned to the destination): so
+    solved once for them (`FetchPlanner._served_lines`). joints, index: the release branches
+    (`FetchPlanner._branches`); retreat_joints, retreat_ok: the retreat lines followed from
+    them; places: {carry waypoint offset: (place line joints, followed)}, as followed so far.
+    """
+
+    joints: np.ndarray
+    index: np.ndarray
+    retreat_joints: np.ndarray
+    retreat_ok: np.ndarray
+    places: dict = field(default_factory=dict)
+
+
 class ServedLine:
     """A carry waypoint's candidates: the first MAX_PAIRS pairs (in _pairs order) that pass.
 
@@ -357,6 +377,7 @@ class FetchPlanner:
             slot.name: self._tray_slot(slot) for slot in workcell.tray
         }
         self.grasps = {}
+        self.releases = {}  # SharedRelease per (task, part, slot yaw, destination, rotations)
         self.cache = {}
         self.next_slot = {name: 0 for name in self.parts}
         for task, parts in workcell.tasks.items():
@@ -535,7 +556,12 @@ class FetchPlanner:
         targets = np.array(
             [turned_pose(base[r], t, point) for r in rotations for t in turns]
         ).reshape(-1, 4, 4)
-        release_joints, release_index = self._branches(targets)
+        shared_key = (task, part.name, round(slot.yaw, 9), destination.name, tuple(rotations))
+        shared = self.releases.get(shared_key)
+        if shared is None:
+            release_joints, release_index = self._branches(targets)
+        else:
+            release_joints, release_index = shared.joints, shared.index
         if not len(release_joints) or not grasp_ok.any():
             raise PlanningError(
                 f"slot '{slot.name}' of part '{part.name}' to {destination.name}: grasp or "
@@ -557,14 +583,20 @@ class FetchPlanner:
                 key=lambda o: carry_estimate(lift, point + o, point, self.limits, speed),
             )
         places = [line_poses(translated(releases, offset), releases) for offset in offsets]
+        lines_at = [tuple(np.round(offset, 9)) for offset in offsets]
         batch = max(1, FOLLOW_ROWS // len(releases))  # place lines followed together
-        first = PLACE_LINES if destination.base else 1  # as many as serve (FOLLOW_ROWS)
-        (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
-            self.arm,
-            [retreat_targets] + [targets[:, ::-1] for _, targets in places[:first]],
-            release_joints,
-            settings,
-        )
+        if shared is None:
+            first = PLACE_LINES if destination.base else 1  # as many as serve (FOLLOW_ROWS)
+            (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
+                self.arm,
+                [retreat_targets] + [targets[:, ::-1] for _, targets in places[:first]],
+                release_joints,
+                settings,
+            )
+            shared = SharedRelease(release_joints, release_index, retreat_joints, retreat_ok)
+            shared.places.update(zip(lines_at, zip(backs, place_oks)))
+            self.releases[shared_key] = shared
+        retreat_joints, retreat_ok = shared.retreat_joints, shared.retreat_ok
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
         release_side = {}  # the place and retreat lines per carry waypoint, branch and turns
         dwell = self.workcell.gripper.closing_time + destination.dwell
@@ -618,15 +650,17 @@ class FetchPlanner:
                     yield pending
 
         for line, (s_place, place_targets) in enumerate(places):
-            if line == len(backs):
+            if lines_at[line] not in shared.places:
+                todo = [k for k in range(line, len(places)) if lines_at[k] not in shared.places]
+                todo = todo[:batch]
                 more = follow_lines(
                     self.arm,
-                    [targets[:, ::-1] for _, targets in places[line : line + batch]],
+                    [places[k][1][:, ::-1] for k in todo],
                     release_joints,
                     settings,
                 )
-                backs, place_oks = backs + more[0], place_oks + more[1]
-            place_back, place_ok = backs[line], place_oks[line]
+                shared.places.update(zip([lines_at[k] for k in todo], zip(*more)))
+            place_back, place_ok = shared.places[lines_at[line]]
             served = ServedLine(line_pairs(line, place_back, place_ok, s_place, place_targets))
             while not served.timed and served.members:
                 served.settle(served.members[0])  # the nearest pair that passes

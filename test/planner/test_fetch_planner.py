@@ -746,3 +746,26 @@ def test_every_fetch_of_the_bundled_cell_plans_from_home_and_chained(task):
             for destination in destinations:
                 planner.plan(part, None, slot=slot, destination=destination)
                 start = planner.plan(part, start, slot=slot, destination=destination).positions[-1]
+
+
+def test_slots_of_a_stack_share_their_release_branches_and_plan_as_if_alone(planner, fresh):
+    """The release poses of a part are the same for its slots at one yaw: their IK and the
+    lines followed from them are solved once, and every slot's fetch is the one it gets alone."""
+    tray = planner.workcell.tray[1].name
+    planner.releases.clear()
+    planner.cache.clear()
+    solved = []
+    original = planner._branches
+    planner._branches = lambda targets: solved.append(len(targets)) or original(targets)
+    try:
+        shared = [planner.plan('shelf', slot=i, destination=tray) for i in range(3)]
+    finally:
+        del planner._branches
+    assert len(solved) == 1  # the first slot's release poses; the grasps were solved at build
+    for i, trajectory in enumerate(shared):
+        planner.releases.clear()
+        planner.cache.clear()
+        alone = planner.plan('shelf', slot=i, destination=tray)
+        assert alone.duration == trajectory.duration
+        assert np.array_equal(alone.positions, trajectory.positions)
+    assert len({round(t.waypoint('grasp').pose[2, 3], 4) for t in shared}) == 3  # three slots
