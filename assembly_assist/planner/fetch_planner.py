@@ -244,7 +244,10 @@ class SharedRelease:
     rotations (the release poses are the grasps' rotations turned to the destination): so
     solved once for them (`FetchPlanner._served_lines`). joints, index: the release branches
     (`FetchPlanner._branches`); retreat_joints, retreat_ok: the retreat lines followed from
-    them; places: {carry waypoint offset: (place line joints, followed)}, as followed so far.
+    them; places: {carry waypoint offset: (place line joints, followed)}, as followed so far;
+    sides: {(carry waypoint offset, branch, whole-turn shift): ReleaseSide}, as timed so far
+    (the part's corners in the tool frame, which cap the lines near the person, are those of
+    the rotation, at every slot of the yaw).
     """
 
     joints: np.ndarray
@@ -252,6 +255,7 @@ class SharedRelease:
     retreat_joints: np.ndarray
     retreat_ok: np.ndarray
     places: dict = field(default_factory=dict)
+    sides: dict = field(default_factory=dict)
 
 
 class ServedLine:
@@ -598,7 +602,7 @@ class FetchPlanner:
             self.releases[shared_key] = shared
         retreat_joints, retreat_ok = shared.retreat_joints, shared.retreat_ok
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
-        release_side = {}  # the place and retreat lines per carry waypoint, branch and turns
+        release_side = shared.sides  # the place and retreat lines, shared by the slots
         dwell = self.workcell.gripper.closing_time + destination.dwell
         approach_paths = joint_paths(s_approach, approach_joints[:, ::-1], grasp_ok)
         lift_paths = joint_paths(s_lift, lift_joints, grasp_ok)
@@ -627,7 +631,7 @@ class FetchPlanner:
                     )
                     - place_back[b, -1]
                 )
-                key = (line, b, tuple(shift))  # the release's rotation is the grasp's
+                key = (lines_at[line], b, tuple(shift))  # the release's rotation is the grasp's
                 if key not in release_side:
                     release_side[key] = self._release_side(
                         self._line(
