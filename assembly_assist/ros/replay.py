@@ -21,6 +21,10 @@ from assembly_assist.ros.node_util import deep_qos
 from assembly_assist.ros.processes import keep_ros_local
 
 DISCOVERY_TIMEOUT = 10.0     # s to wait for a subscriber of every played topic
+#: s to wait after our publishers match before the first message: the subscriber's side of a
+#: match comes on its own, and a reader drops what a writer it does not know yet sends (a
+#: replay into a fresh infer_node lost its first messages once, in a test run under load).
+SETTLE = 1.0
 
 
 def input_topics(bag):
@@ -54,6 +58,8 @@ def play(node, bags, rate=1.0, wait=DISCOVERY_TIMEOUT, log=print):
     lonely = sorted(t for t, p in publishers.items() if p.get_subscription_count() == 0)
     if lonely:
         log(f'replay: no subscriber after {wait:g} s on {", ".join(lonely)}; playing anyway')
+    elif wait > 0:
+        time.sleep(SETTLE)
     for messages in bags:
         start = time.monotonic()
         for topic, _, stamp, data in messages:
