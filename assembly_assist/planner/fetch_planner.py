@@ -243,17 +243,20 @@ class SharedRelease:
     The same for every storage slot of the part at the same yaw whose grasps have the same
     rotations (the release poses are the grasps' rotations turned to the destination): so
     solved once for them (`FetchPlanner._served_lines`). joints, index: the release branches
-    (`FetchPlanner._branches`); retreat_joints, retreat_ok: the retreat lines followed from
-    them; places: {carry waypoint offset: (place line joints, followed)}, as followed so far;
-    sides: {(carry waypoint offset, branch, whole-turn shift): ReleaseSide}, as timed so far
-    (the part's corners in the tool frame, which cap the lines near the person, are those of
-    the rotation, at every slot of the yaw).
+    (`FetchPlanner._branches`); offsets: the carry waypoints outside the person zones,
+    nearest first; retreat_ok, retreat_paths: the retreat lines followed from the branches
+    (a JointPath per branch followed); places: {carry waypoint offset: (place line joints,
+    followed, a JointPath per branch whose place and retreat are followed)}, as followed so
+    far; sides: {(carry waypoint offset, branch, whole-turn shift): ReleaseSide}, as timed so
+    far (the part's corners in the tool frame, which cap the lines near the person, are those
+    of the rotation, at every slot of the yaw).
     """
 
     joints: np.ndarray
     index: np.ndarray
-    retreat_joints: np.ndarray
-    retreat_ok: np.ndarray
+    offsets: list
+    retreat_ok: np.ndarray | None = None
+    retreat_paths: dict = field(default_factory=dict)
     places: dict = field(default_factory=dict)
     sides: dict = field(default_factory=dict)
 
@@ -573,13 +576,17 @@ class FetchPlanner:
             )
         releases = targets[release_index]
         corners = part_corners(part, slot, grasps)
-        hull = part_hull(corners)
         release_rotation = np.array(rotations)[release_index // len(turns)]
         speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
         s_retreat, retreat_targets = line_poses(
             releases, translated(releases, destination.retreat)
         )
-        offsets = self._outside_zones(point, hull, destination.approach)
+        nearest = (
+            self._outside_zones(point, part_hull(corners), destination.approach)
+            if shared is None
+            else shared.offsets
+        )
+        offsets = list(nearest)
         if destination.base:  # a tray slot: the NEAREST nearest, then the quickest (PLACE_LINES)
             lift = lifted[0, :3, 3]
             offsets[NEAREST:] = sorted(
@@ -589,29 +596,36 @@ class FetchPlanner:
         places = [line_poses(translated(releases, offset), releases) for offset in offsets]
         lines_at = [tuple(np.round(offset, 9)) for offset in offsets]
         batch = max(1, FOLLOW_ROWS // len(releases))  # place lines followed together
-        if shared is None:
-            first = PLACE_LINES if destination.base else 1  # as many as serve (FOLLOW_ROWS)
-            (retreat_joints, *backs), (retreat_ok, *place_oks) = follow_lines(
-                self.arm,
-                [retreat_targets] + [targets[:, ::-1] for _, targets in places[:first]],
-                release_joints,
-                settings,
+
+        def follow(lines: list, retreat: bool = False) -> None:
+            """Follow the place lines (indices into places), and the retreats, into shared."""
+            sets = [places[k][1][:, ::-1] for k in lines]
+            joints, ok = follow_lines(
+                self.arm, ([retreat_targets] if retreat else []) + sets, release_joints, settings
             )
-            shared = SharedRelease(release_joints, release_index, retreat_joints, retreat_ok)
-            shared.places.update(zip(lines_at, zip(backs, place_oks)))
+            if retreat:
+                shared.retreat_ok = ok.pop(0)
+                shared.retreat_paths = joint_paths(s_retreat, joints.pop(0), shared.retreat_ok)
+            for k, back, followed in zip(lines, joints, ok):
+                paths = joint_paths(places[k][0], back[:, ::-1], followed & shared.retreat_ok)
+                shared.places[lines_at[k]] = (back, followed, paths)
+
+        if shared is None:
+            shared = SharedRelease(release_joints, release_index, nearest)
+            first = PLACE_LINES if destination.base else 1  # as many as serve (FOLLOW_ROWS)
+            follow(list(range(min(first, len(places)))), retreat=True)
             self.releases[shared_key] = shared
-        retreat_joints, retreat_ok = shared.retreat_joints, shared.retreat_ok
+        retreat_ok, retreat_paths = shared.retreat_ok, shared.retreat_paths
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
         release_side = shared.sides  # the place and retreat lines, shared by the slots
         dwell = self.workcell.gripper.closing_time + destination.dwell
         approach_paths = joint_paths(s_approach, approach_joints[:, ::-1], grasp_ok)
         lift_paths = joint_paths(s_lift, lift_joints, grasp_ok)
-        retreat_paths = joint_paths(s_retreat, retreat_joints, retreat_ok)
 
-        def line_pairs(line, place_back, place_ok, s_place, place_targets):
+        def line_pairs(line, place_targets):
             """A carry waypoint's pairs that may pass (Pending), in _pairs order, on demand."""
             carry_points = place_targets[:, 0]
-            place_paths = joint_paths(s_place, place_back[:, ::-1], place_ok & retreat_ok)
+            place_back, place_ok, place_paths = shared.places[lines_at[line]]
             for g, b in self._pairs(
                 lift_joints[:, -1],
                 place_back[:, -1],
@@ -653,19 +667,11 @@ class FetchPlanner:
                 if pending is not None:
                     yield pending
 
-        for line, (s_place, place_targets) in enumerate(places):
+        for line, (_, place_targets) in enumerate(places):
             if lines_at[line] not in shared.places:
                 todo = [k for k in range(line, len(places)) if lines_at[k] not in shared.places]
-                todo = todo[:batch]
-                more = follow_lines(
-                    self.arm,
-                    [places[k][1][:, ::-1] for k in todo],
-                    release_joints,
-                    settings,
-                )
-                shared.places.update(zip([lines_at[k] for k in todo], zip(*more)))
-            place_back, place_ok = shared.places[lines_at[line]]
-            served = ServedLine(line_pairs(line, place_back, place_ok, s_place, place_targets))
+                follow(todo[:batch])
+            served = ServedLine(line_pairs(line, place_targets))
             while not served.timed and served.members:
                 served.settle(served.members[0])  # the nearest pair that passes
             if served.timed:

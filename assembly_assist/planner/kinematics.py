@@ -321,7 +321,7 @@ def follow_path(
     The first knot is solved from start; each next knot is predicted by one damped
     least-squares step from the previous knot's prediction (a step that also takes up that
     knot's residual), so the solutions stay on start's branch; then every predicted knot is
-    refined at once (`refine`), in one batch: few Jacobians for many knots. Returns the
+    refined at once (`_refine`), in one batch: few Jacobians for many knots. Returns the
     joints and, per path, whether every knot converged within the settings' tolerances,
     stayed within the limits and away from singularities, and moved no joint more than
     max_step (rad) between knots (a larger step means the solution jumped to another branch).
@@ -338,7 +338,7 @@ def follow_path(
     lengths = np.full(count, total) if knots is None else np.asarray(knots)
     joints = np.empty((count, total, 6))
     q = np.array(start, dtype=np.float64)
-    alive = refine(arm, q, targets[:, 0], settings)
+    alive = _refine(arm, q, targets[:, 0], settings)
     joints[:, 0] = q
     for k in range(1, total):
         rows = np.flatnonzero(alive & (k < lengths))
@@ -357,7 +357,7 @@ def follow_path(
     inside = np.arange(total) < lengths[:, None]
     solved = inside & alive[:, None]
     refined = joints[solved]
-    converged = refine(arm, refined, targets[solved], settings)
+    converged = _refine(arm, refined, targets[solved], settings)
     joints[solved] = refined
     good = np.ones((count, total), dtype=bool)
     good[solved] = converged & _valid(arm, refined, settings, 0.0)
@@ -369,7 +369,7 @@ def follow_path(
     return joints, ok
 
 
-def refine(arm: Arm, x: np.ndarray, targets: np.ndarray, settings: IKSettings) -> np.ndarray:
+def _refine(arm: Arm, x: np.ndarray, targets: np.ndarray, settings: IKSettings) -> np.ndarray:
     """Damped least squares on joints x (N, 6) in place towards targets (N, 4, 4).
 
     Each row stops within a tenth of the settings' tolerances, or after KNOT_ITERATIONS

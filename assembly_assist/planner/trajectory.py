@@ -368,15 +368,9 @@ class PathTimer:
     ):
         """The first timing by PATH_SHARES (the last set's raises TrajectoryError)."""
         self._arguments = (path, pieces, limits, period, start_speed, slow, end_speed)
-        self._timing = None
-        for index, shares in enumerate(PATH_SHARES):
-            try:
-                self._first = (index, _time_path(*self._arguments, shares))
-                break
-            except TrajectoryError:
-                if index == len(PATH_SHARES) - 1:
-                    raise
+        self._first = self._timed_from(0)
         self.bound = self._first[1].duration
+        self._timing = None
 
     def timing(self) -> PathTiming:
         """time_path's timing (TrajectoryError if the last set cannot time the path).
@@ -386,20 +380,21 @@ class PathTimer:
         if self._timing is None:
             path, _, limits, period = self._arguments[:4]
             index, timing = self._first
-            while index < len(PATH_SHARES) - 1:
-                if timing is not None and within_joint_limits(
-                    sample_path(path, timing, period)[1:], limits, period
-                ):
-                    break
-                index += 1
-                try:
-                    timing = _time_path(*self._arguments, PATH_SHARES[index])
-                except TrajectoryError:
-                    if index == len(PATH_SHARES) - 1:
-                        raise
-                    timing = None
+            while index < len(PATH_SHARES) - 1 and not within_joint_limits(
+                sample_path(path, timing, period)[1:], limits, period
+            ):
+                index, timing = self._timed_from(index + 1)
             self._timing = timing
         return self._timing
+
+    def _timed_from(self, start: int) -> tuple:
+        """(index, PathTiming) of the first set of PATH_SHARES from start that times the path."""
+        for index in range(start, len(PATH_SHARES) - 1):
+            try:
+                return index, _time_path(*self._arguments, PATH_SHARES[index])
+            except TrajectoryError:
+                continue
+        return len(PATH_SHARES) - 1, _time_path(*self._arguments, PATH_SHARES[-1])
 
 
 def _time_path(
