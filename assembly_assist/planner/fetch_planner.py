@@ -771,10 +771,10 @@ class FetchPlanner:
                 slowed = slowed_segment(carry, window, limit / speeds.max(), ramp, period)
             except TrajectoryError:
                 break
+            if not within_joint_limits(slowed, self.limits, period):
+                continue  # the usual failure (3 in 4 ramps tried): checked before the FK
             steps = self._carried_speeds(np.vstack([start[None], slowed[0]]), corners)
-            if steps.max(initial=0.0) <= limit and within_joint_limits(
-                slowed, self.limits, period
-            ):
+            if steps.max(initial=0.0) <= limit:
                 return slowed
         return None
 

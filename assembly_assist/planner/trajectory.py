@@ -197,19 +197,23 @@ def slowed_segment(
         tau < window[0], rise / max(window[0] - first, 1e-9), -fall / max(last - window[1], 1e-9)
     )
     slope = np.where((tau >= window[0]) & (tau <= window[1]), 0.0, slope)  # d share / d tau
-    steps = np.diff(tau) / 2.0
+    steps = np.diff(tau) / 2.0  # trapezoids of dt = dtau / r
+    weights = np.concatenate([steps, [0.0]]) + np.concatenate([[0.0], steps])
 
     def elapsed(low: float) -> np.ndarray:
         inverse = 1.0 / (1.0 - (1.0 - low) * share)
         return np.concatenate([[0.0], np.cumsum(steps * (inverse[1:] + inverse[:-1]))])
 
-    count = int(math.ceil(elapsed(rate)[-1] / period - 1e-9))
+    def duration(low: float) -> float:  # elapsed(low)[-1], in one product
+        return float(weights @ (1.0 / (1.0 - (1.0 - low) * share)))
+
+    count = int(math.ceil(duration(rate) / period - 1e-9))
     low, high = 0.05 * rate, rate
-    if elapsed(low)[-1] < count * period:
+    if duration(low) < count * period:
         raise TrajectoryError('the slowed segment cannot reach a whole number of periods')
     for _ in range(40):
         middle = (low + high) / 2.0
-        low, high = (middle, high) if elapsed(middle)[-1] >= count * period else (low, middle)
+        low, high = (middle, high) if duration(middle) >= count * period else (low, middle)
     clock = elapsed(low)
     at = np.interp(period * np.arange(1, count + 1), clock, tau)
     at[-1] = end
