@@ -59,9 +59,16 @@ handover:                     # tool pose where the person takes the part
                                 # carry turned a board a quarter turn (joint 6 1.6 rad: the shelf's
                                 # carry 2.7 s, now 2.0 s), and the long board's end came within the
                                 # clearance of the upper arm, so it was carried around (6.4 s)
-  approach: [-0.20, -0.10, 0.05]  # carry waypoint = handover + approach (base frame): the planner
+  approach: [-0.10, -0.14, -0.10]  # carry waypoint = handover + approach (base frame): the planner
                                 # lengthens it (or turns it, see fetch_planner) to the nearest
-                                # point where the part is outside every person zone
+                                # point where the part is outside every person zone. From below
+                                # and the storage's side, so the carry waypoint lies near the
+                                # lifted parts and the place line runs from there to the handover:
+                                # from home every slot's release 8.2-8.9 s, 9.08 s median before
+                                # (from behind, [-0.20, -0.10, 0.05]: 8.2-10.3 s, the bookcase
+                                # shelves over 10 s). Within 0.02 m of it in x and y and 0.01 m
+                                # in z the same; at z -0.08 or -0.12 some parts' nearest carry
+                                # waypoints fail and they are carried around (up to 13 s)
   retreat: [-0.12, -0.12, 0.10]  # retreat waypoint = handover + retreat: back, up and towards the
                                 # storage, just out of the person's zone, where the next fetch (or the
                                 # way home) starts (straight back made chained fetches ~1 s slower)
