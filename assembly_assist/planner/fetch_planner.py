@@ -34,19 +34,22 @@ constant orientation. Every result is validated sample by sample: the joint limi
 candidate whose lift, carry or place does is dropped for the next), and by forward
 kinematics the lines (2 mm), the tilt of the carried part and the speeds near the person.
 
-Choosing: the grasp rotations times the IK branches of the grasp (random-restart IK), paired
-with the IK branches of the release poses of the same rotation (the part turned by the slot
-yaws' difference or half a turn more: a box is the same after half a turn), are the
-candidates of a slot and destination: of each carry waypoint the first MAX_PAIRS pairs, nearest
-in carry time, that pass (`ServedLine`), cached. The release branches and the lines followed
-from them are shared by the slots of a part at one yaw with the same grasp rotations
-(`SharedRelease`). A pair is timed only when a plan needs it:
-a plan shifts each candidate by whole turns next to the start, adds the free segment from
-the actual start, and keeps the shortest total duration, sorted by a lower bound (the free
-segment's, plus the fixed part's, or for a pair not timed yet its lines' by the bolder
-shares, unchecked (`trajectory.PathTimer`), and its carry's before any slowing near the
-person), so few free segments and pairs are timed; when the best fails validation, the next
-is tried.
+Choosing: a tool rotation about the tool axis is joint 6 turned, the rest of the arm and the
+carried part as before, so a chain (pre-grasp to retreat) is solved at the part's first
+rotation only and turned to the others when planned (`rotation_turns`): its lines, timings
+and carry are the same at every rotation. The IK branches of the grasp (random-restart IK of
+every rotation's pose, turned back to the first: more seeds for the same configurations),
+paired with the IK branches of the release poses (the part turned by the slot yaws'
+difference or half a turn more: a box is the same after half a turn), are the candidates of
+a slot and destination: of each carry waypoint the first MAX_PAIRS pairs, nearest in carry
+time, that pass (`ServedLine`), cached. The release branches and the lines followed from them
+are shared by the slots of a part at one yaw (`SharedRelease`). A pair is timed only when a
+plan needs it: a plan turns each candidate to the tool rotations nearest the start in joint 6
+and shifts it by whole turns next to the start, adds the free segment from the actual start,
+and keeps the shortest total duration, sorted by a lower bound (the free segment's, plus the
+fixed part's, or for a pair not timed yet its lines' by the bolder shares, unchecked
+(`trajectory.PathTimer`), and its carry's before any slowing near the person), so few free
+segments and pairs are timed; when the best fails validation, the next is tried.
 Plain Python: no ROS imports here.
 """
 
@@ -100,8 +103,11 @@ MAX_KNOT_STEP = 0.5
 #: Shortest piece of a line left uncapped before or after the person's zone (m).
 MIN_PIECE = 0.06
 #: Release branches paired with each grasp branch (the nearest; the rest cannot be faster
-#: by much: the carry is the fetch's longest joint motion).
-PAIRS_PER_GRASP = 2
+#: by much: the carry is the fetch's longest joint motion). The nearest by the slowest joint
+#: need not be the fastest: turning joint 6 the other way moves the part's corners otherwise
+#: near the person. With 2, 17 of the 160 fetches of both cells were up to 2.4 s slower than
+#: with every rotation solved apart; with 4 none, 50 faster (6: as 4).
+PAIRS_PER_GRASP = 4
 MAX_PAIRS = 12
 #: Paths of dense IK solved in one batch: the place lines of the next carry waypoints are
 #: followed together up to about this many (below it numpy's per-call cost dominates),
@@ -124,13 +130,18 @@ ZONE_CHUNK = 8
 PLACE_LINES = 3
 #: Of a tray slot's PLACE_LINES, those taken nearest first.
 NEAREST = 2
-#: Fastest estimated candidates tried in turn until one samples within the limits.
+#: Fastest estimated chains tried in turn (each at its tool rotations) until one samples
+#: within the limits.
 ASSEMBLY_TRIES = 8
-#: Validated candidates offered to the checks (collisions) in turn, fastest first.
-CHECKED_TRIES = 4
+#: Tool rotations of a chain timed from a start: those nearest it in joint 6.
+ROTATIONS_TRIED = 2
+#: Validated chains offered to the checks (collisions) in turn, fastest first. With 4, the
+#: long board's chained fetch to tray_3 had its only passing chain fifth (the faster ones
+#: bring its far end within the clearance of the person) and was refused.
+CHECKED_TRIES = 6
 #: Samples of a candidate's carry segment checked for tilt while choosing (validate: all).
 TILT_SAMPLES = 25
-#: Distinct IK branches kept per grasp rotation (configurations 0.1 rad apart, turns aside).
+#: Distinct IK branches kept per IK target (configurations 0.1 rad apart, turns aside).
 BRANCHES = 2
 #: Share of the person's max_speed the planner aims at, against sampling round-off.
 SPEED_MARGIN = 0.95
@@ -167,7 +178,9 @@ class FetchTrajectory(Trajectory):
 
 @dataclass(frozen=True)
 class Candidate:
-    """One way through a fetch's fixed part (pre-grasp to retreat), in canonical turns.
+    """One way through a fetch's fixed part (pre-grasp to retreat), at the first tool rotation.
+
+    In canonical turns; a plan turns it to the others (joint 6, `FetchPlanner.rotation_turns`).
 
     paths: approach, lift, place and retreat lines (JointPath); pieces: their (end, speed
     cap) lists; approach_timings: the approach's PathTiming per entry speed; timings: the
@@ -188,7 +201,7 @@ class Candidate:
     low: np.ndarray
     high: np.ndarray
     samples: dict = field(default_factory=dict)  # sampled fixed part per entry speed, on use
-    verdicts: dict = field(default_factory=dict)  # fixed part's per (entry speed, range rule)
+    verdicts: dict = field(default_factory=dict)  # fixed part's per (entry, rule, tool rotation)
 
 
 class GraspSide(NamedTuple):
@@ -240,20 +253,21 @@ class Pending:
 class SharedRelease:
     """A part's release branches at a destination, and the lines followed from them.
 
-    The same for every storage slot of the part at the same yaw whose grasps have the same
-    rotations (the release poses are the grasps' rotations turned to the destination): so
-    solved once for them (`FetchPlanner._served_lines`). joints, index: the release branches
-    (`FetchPlanner._branches`); offsets: the carry waypoints outside the person zones,
-    nearest first; retreat_ok, retreat_paths: the retreat lines followed from the branches
-    (a JointPath per branch followed); places: {carry waypoint offset: (place line joints,
-    followed, a JointPath per branch whose place and retreat are followed)}, as followed so
-    far; sides: {(carry waypoint offset, branch, whole-turn shift): ReleaseSide}, as timed so
-    far (the part's corners in the tool frame, which cap the lines near the person, are those
-    of the rotation, at every slot of the yaw).
+    The same for every storage slot of the part at the same yaw (the release poses are the
+    grasp's turned to the destination): so solved once for them
+    (`FetchPlanner._served_lines`). joints, turn: the release branches at the part's first
+    tool rotation and the release turn of each (`FetchPlanner._branches`); offsets: the
+    carry waypoints outside the person zones, nearest first; retreat_ok, retreat_paths: the
+    retreat lines followed from the branches (a JointPath per branch followed); places:
+    {carry waypoint offset: (place line joints, followed, a JointPath per branch whose place
+    and retreat are followed)}, as followed so far; sides: {(carry waypoint offset, branch,
+    whole-turn shift): ReleaseSide}, as timed so far (the part's corners in the tool frame,
+    which cap the lines near the person, are those of the first rotation, at every slot of
+    the yaw).
     """
 
     joints: np.ndarray
-    index: np.ndarray
+    turn: np.ndarray
     offsets: list
     retreat_ok: np.ndarray | None = None
     retreat_paths: dict = field(default_factory=dict)
@@ -372,6 +386,7 @@ class FetchPlanner:
             acceleration=workcell.acceleration,
             jerk=workcell.jerk,
         )
+        self.tool_turn = kinematics.tool_turn_sign(arm)
         self.restarts = kinematics.random_configurations(
             arm, workcell.ik_restarts, np.random.default_rng(workcell.random_seed)
         )
@@ -472,27 +487,40 @@ class FetchPlanner:
         self.cache[key] = served[skip:wanted]
         return self.cache[key]
 
-    def grasp_branches(self, task: str, part: PartType, slot: Slot) -> tuple:
-        """Distinct valid IK solutions (B, 6) of a slot's grasp poses and their rotation index."""
+    def grasp_branches(self, task: str, part: PartType, slot: Slot) -> np.ndarray:
+        """Distinct arm configurations (B, 6) grasping a slot at the part's first tool rotation.
+
+        Every other rotation's branches are these with joint 6 turned (`rotation_turns`).
+        """
         key = (task, part.name, slot.name)
         if key not in self.grasps:
             self.grasps[key] = self._solve_grasps(part, slot)
         return self.grasps[key]
 
-    def _solve_grasps(self, part: PartType, slot: Slot) -> tuple:
-        """Random-restart IK of every grasp rotation; up to BRANCHES distinct ones each."""
-        joints, index = self._branches(grasp_poses(part, slot))
+    def rotation_turns(self, part: PartType) -> np.ndarray:
+        """Joint 6's turn (R,) that turns the tool from the part's first rotation to each one."""
+        rotations = np.array(part.tool_rotations)
+        return self.tool_turn * (rotations - rotations[0])
+
+    def _solve_grasps(self, part: PartType, slot: Slot) -> np.ndarray:
+        """Random-restart IK of every grasp rotation, turned back to the first (`_branches`)."""
+        targets = grasp_poses(part, slot)
+        joints, _ = self._branches(targets, self.rotation_turns(part), np.zeros(len(targets)))
         if not len(joints):
             raise PlanningError(
                 f"slot '{slot.name}' of part '{part.name}': grasp pose unreachable: "
                 'no IK solution within joint limits and away from singularities'
             )
-        return joints, index
+        return joints
 
-    def _branches(self, targets: np.ndarray) -> tuple:
-        """Up to BRANCHES distinct valid IK solutions (B, 6) per target, and their target index.
+    def _branches(self, targets: np.ndarray, turns: np.ndarray, groups: np.ndarray) -> tuple:
+        """Distinct valid IK configurations (B, 6) at the first tool rotation, and their group.
 
-        One batched random-restart solve; distinct: 0.1 rad apart, whole turns aside.
+        targets (T, 4, 4): poses of group groups[t] turned about the tool axis, which joint 6
+        turns by turns[t] (`rotation_turns`). One batched random-restart solve from home and the
+        restarts (each rotation's own targets: more seeds for the same configurations); up to
+        BRANCHES per target, each turned back by its joint-6 turn, whole turns next to home;
+        distinct within a group: 0.1 rad apart, whole turns aside.
         """
         home = self.workcell.home
         seeds = np.vstack([home[None], self.restarts])
@@ -509,22 +537,24 @@ class FetchPlanner:
             & (position <= settings.position_tolerance)
             & (rotation <= settings.rotation_tolerance)
         )
-        joints, index = [], []
-        for r in range(len(targets)):
-            kept = []
-            for q in shifted[r][valid[r]]:
-                wrapped = np.remainder(q, kinematics.TWO_PI)
-                apart = [
-                    np.abs(np.remainder(wrapped - k + math.pi, kinematics.TWO_PI) - math.pi).max()
-                    for k in kept
-                ]
-                if min(apart, default=math.inf) > 0.1:
-                    kept.append(wrapped)
-                    joints.append(q)
-                    index.append(r)
-                if len(kept) == BRANCHES:
+        kept = {}  # per group: its distinct configurations, wrapped to [0, 2 pi)
+        joints, group = [], []
+        for t in range(len(targets)):
+            own = []  # this target's distinct configurations
+            for q in shifted[t][valid[t]]:
+                back = q - np.array([0.0, 0.0, 0.0, 0.0, 0.0, turns[t]])
+                back = kinematics.shift_turns(back, home, self.arm.lower, self.arm.upper)
+                if not kinematics.within_limits(self.arm, back) or not distinct(back, own):
+                    continue
+                own.append(np.remainder(back, kinematics.TWO_PI))
+                others = kept.setdefault(int(groups[t]), [])
+                if distinct(back, others):
+                    others.append(own[-1])
+                    joints.append(back)
+                    group.append(int(groups[t]))
+                if len(own) == BRANCHES:
                     break
-        return np.array(joints).reshape(-1, 6), np.array(index, dtype=int)
+        return np.array(joints).reshape(-1, 6), np.array(group, dtype=int)
 
     def _served_lines(
         self,
@@ -536,16 +566,18 @@ class FetchPlanner:
     ) -> Iterator[list]:
         """The candidates of each carry waypoint that has some, nearest first (a generator).
 
-        Each grasp branch is paired with the release branches of the same tool rotation.
-        The approach and lift lines are followed from each grasp branch, the place and
-        retreat lines from each release branch (random-restart IK of the release poses, the
+        At the part's first tool rotation (a plan turns them to the others), each grasp
+        branch is paired with the nearest release branches (`_pairs`). The approach and
+        lift lines are followed from each grasp branch, the place and retreat lines from
+        each release branch (random-restart IK of the release poses, the
         part turned by release_turns); the carry between lift and carry waypoints is a
         joint-space ruckig segment blended into both lines (entered and left at the lines'
         blend speeds), kept only if the tool stays within max_tilt of down at every sample
         (coarse here, every sample in validate).
         """
-        starts, rotation_index = self.grasp_branches(task, part, slot)
-        grasps = grasp_poses(part, slot)[rotation_index]
+        starts = self.grasp_branches(task, part, slot)
+        rotated = grasp_poses(part, slot)  # the first rotation's is the chain's
+        grasps = np.repeat(rotated[:1], len(starts), axis=0)
         settings = self.workcell.ik
         pre = translated(grasps, -part.approach_distance * grasps[:, :3, 2])
         s_approach, approach_targets = line_poses(pre, grasps)
@@ -555,28 +587,28 @@ class FetchPlanner:
             self.arm, (approach_targets[:, ::-1], lift_targets), starts, settings
         )
         grasp_ok = approach_ok & lift_ok
-        # release poses: the grasp rotations present, each turned by every release turn
-        rotations = sorted(set(rotation_index[grasp_ok].tolist()))
+        # release poses: the part turned by every release turn, at the first rotation (solved
+        # with every rotation's poses, turned back, as the grasps)
         turns = release_turns(destination.yaw - slot.yaw)
         point = destination.point + np.array([0.0, 0.0, part.grasp_height * destination.base])
-        base = grasp_poses(part, slot)
-        targets = np.array(
-            [turned_pose(base[r], t, point) for r in rotations for t in turns]
-        ).reshape(-1, 4, 4)
-        shared_key = (task, part.name, round(slot.yaw, 9), destination.name, tuple(rotations))
+        targets = np.array([turned_pose(pose, t, point) for pose in rotated for t in turns])
+        shared_key = (task, part.name, round(slot.yaw, 9), destination.name)
         shared = self.releases.get(shared_key)
         if shared is None:
-            release_joints, release_index = self._branches(targets)
+            release_joints, release_turn = self._branches(
+                targets,
+                np.repeat(self.rotation_turns(part), len(turns)),
+                np.tile(np.arange(len(turns)), len(rotated)),
+            )
         else:
-            release_joints, release_index = shared.joints, shared.index
+            release_joints, release_turn = shared.joints, shared.turn
         if not len(release_joints) or not grasp_ok.any():
             raise PlanningError(
                 f"slot '{slot.name}' of part '{part.name}' to {destination.name}: grasp or "
                 'release unreachable within joint limits and away from singularities'
             )
-        releases = targets[release_index]
+        releases = targets[release_turn]  # the first rotation's, turned by each release turn
         corners = part_corners(part, slot, grasps)
-        release_rotation = np.array(rotations)[release_index // len(turns)]
         speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
         s_retreat, retreat_targets = line_poses(
             releases, translated(releases, destination.retreat)
@@ -611,7 +643,7 @@ class FetchPlanner:
                 shared.places[lines_at[k]] = (back, followed, paths)
 
         if shared is None:
-            shared = SharedRelease(release_joints, release_index, nearest)
+            shared = SharedRelease(release_joints, release_turn, nearest)
             first = PLACE_LINES if destination.base else 1  # as many as serve (FOLLOW_ROWS)
             follow(list(range(min(first, len(places)))), retreat=True)
             self.releases[shared_key] = shared
@@ -627,12 +659,7 @@ class FetchPlanner:
             carry_points = place_targets[:, 0]
             place_back, place_ok, place_paths = shared.places[lines_at[line]]
             for g, b in self._pairs(
-                lift_joints[:, -1],
-                place_back[:, -1],
-                grasp_ok,
-                place_ok & retreat_ok,
-                rotation_index,
-                release_rotation,
+                lift_joints[:, -1], place_back[:, -1], grasp_ok, place_ok & retreat_ok
             ):
                 if g not in grasp_side:
                     grasp_side[g] = self._grasp_side(
@@ -645,7 +672,7 @@ class FetchPlanner:
                     )
                     - place_back[b, -1]
                 )
-                key = (lines_at[line], b, tuple(shift))  # the release's rotation is the grasp's
+                key = (lines_at[line], b, tuple(shift))
                 if key not in release_side:
                     release_side[key] = self._release_side(
                         self._line(
@@ -677,24 +704,26 @@ class FetchPlanner:
             if served.timed:
                 yield served
 
-    def _pairs(self, lifts, carries, grasp_ok, release_ok, grasp_rotation, release_rotation):
+    def _pairs(self, lifts, carries, grasp_ok, release_ok):
         """(grasp, release) branch pairs worth timing.
 
-        Per grasp branch the PAIRS_PER_GRASP release branches of its rotation nearest in time
-        (slowest joint at full speed, whole turns aside) from its lift to their carry waypoint,
-        nearest first: the caller keeps the first MAX_PAIRS that pass (`ServedLine`).
+        Per grasp branch the PAIRS_PER_GRASP release branches nearest in time (slowest joint
+        at full speed, whole turns aside) from its lift to their carry waypoint, nearest
+        first: the caller keeps the first MAX_PAIRS that pass (`ServedLine`).
         """
         pairs = []
         for g in np.flatnonzero(grasp_ok):
-            options = np.flatnonzero(release_ok & (release_rotation == grasp_rotation[g]))
+            options = np.flatnonzero(release_ok)
             if not len(options):
                 continue
             targets = kinematics.shift_turns(
                 carries[options], lifts[g], self.arm.lower, self.arm.upper
             )
-            bound = np.max(np.abs(targets - lifts[g]) / self.limits.velocity, axis=1)
-            pairs += [(bound[k], g, options[k]) for k in np.argsort(bound)[:PAIRS_PER_GRASP]]
-        return [(g, b) for _, g, b in sorted(pairs)]
+            times = np.abs(targets - lifts[g]) / self.limits.velocity
+            bound, effort = times.max(axis=1), times.sum(axis=1)  # effort breaks ties
+            nearest = np.lexsort((effort, bound))[:PAIRS_PER_GRASP]
+            pairs += [(bound[k], effort[k], g, options[k]) for k in nearest]
+        return [(g, b) for _, _, g, b in sorted(pairs)]
 
     def _outside_zones(self, point: np.ndarray, hull: np.ndarray, approach: np.ndarray):
         """Approach offsets whose carry waypoint is outside every zone, shortest first.
@@ -1032,17 +1061,21 @@ class FetchPlanner:
     ):
         """The fastest validated fetch every check accepts, or the first check's Refusal.
 
-        The fastest candidates from begin are tried in turn (up to ASSEMBLY_TRIES): first
+        The fastest candidates from begin are tried in turn (`_timed`): first
         their fixed part (pre-grasp to retreat, at the entry speed) by validation's rules and
         the range checks (`_fixed_refusal`, remembered), then the whole fetch's limits and
-        its free segment; up to CHECKED_TRIES whose fixed part validates are offered to the
-        checks. Raises PlanningError when none validates.
+        its free segment; up to CHECKED_TRIES chains whose fixed part validates are offered to
+        the checks, each at its fastest tool rotation that validates (a chain refused at one is
+        not tried at the others: only the hand and fingers turn with joint 6, the carried part
+        and the rest of the arm move as before). Raises PlanningError when none validates.
         """
         failure = 'no candidate chain can be reached from the start within the joint limits'
-        refused, offered = None, 0
+        refused, chains = None, set()
         for candidate, shift, entry, free in self._timed(
             spec, slot, destination, begin, raise_by, skip
         ):
+            if id(candidate) in chains:
+                continue  # refused at another tool rotation: its part and arm are as there
 
             def planned(candidate=candidate, shift=shift, entry=entry, free=free):
                 """The fetch as planned, not slowed: to name a remembered refusal's time."""
@@ -1052,7 +1085,7 @@ class FetchPlanner:
                 )
 
             invalid, refusal = self._fixed_refusal(
-                spec, slot, destination, candidate, entry, planned
+                spec, slot, destination, candidate, entry, shift, planned
             )
             trajectory = None
             if invalid is None and refusal is None:
@@ -1063,7 +1096,7 @@ class FetchPlanner:
                     )
                     if used != entry:  # slowed, it arrives at rest: another fixed part
                         invalid, refusal = self._fixed_refusal(
-                            spec, slot, destination, candidate, used, lambda t=trajectory: t
+                            spec, slot, destination, candidate, used, shift, lambda t=trajectory: t
                         )
                     if invalid is None and refusal is None:
                         self._check_structure(trajectory)
@@ -1073,15 +1106,15 @@ class FetchPlanner:
             if invalid is not None:
                 failure = invalid  # its samples break a limit or a rule: the next fastest
                 continue
-            offered += 1
+            chains.add(id(candidate))
             if refusal is None:
                 refusal = self._free_refusal(trajectory)
                 if refusal is None:
                     return trajectory
             refused = refused or refusal
-            if offered == CHECKED_TRIES:
+            if len(chains) == CHECKED_TRIES:
                 break
-        if not offered:
+        if not chains:
             reason = failure.error() if isinstance(failure, Refusal) else failure
             raise PlanningError(
                 f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {reason}"
@@ -1095,33 +1128,38 @@ class FetchPlanner:
         destination: str,
         candidate: Candidate,
         entry: float,
+        shift: np.ndarray,
         fetch: Callable,
     ) -> tuple:
         """(validation's, a range check's) Refusal of a candidate's fixed part, None if none.
 
         Validation's rules by forward kinematics (`_check_samples`), then each check's
-        check_range, judged once per candidate and entry speed on the fixed part alone (a
-        trajectory from the pre-grasp, unshifted: those rules judge by positions, the same
-        after whole turns) and remembered, a refusal too. A line of the fixed part that cannot
-        be sampled within the joint limits is validation's refusal. fetch() gives the fetch
-        itself, on which a refusal is found again when reported, to name its time there.
+        check_range, judged once per candidate, entry speed and tool rotation (the rotation
+        part of shift) on the fixed part alone (a trajectory from the pre-grasp, without the
+        shift's whole turns: those rules judge by positions, the same after whole turns) and
+        remembered, a refusal too. A line of the fixed part that cannot be sampled within the
+        joint limits is validation's refusal. fetch() gives the fetch itself, on which a
+        refusal is found again when reported, to name its time there.
         """
         rules = [self._check_samples] + [
             check.check_range for check in self.checks if hasattr(check, 'check_range')
         ]
+        rotation = rotation_of(shift)
         alone = None
         for k, rule in enumerate(rules):
-            key = (entry, rule)
+            key = (entry, rule, round(rotation[5], 9))
             if key not in candidate.verdicts:
                 if alone is None:
-                    pre = candidate.paths[0].joints[0]
+                    pre = candidate.paths[0].joints[0] + rotation
                     try:
                         alone = self._assemble(
-                            spec, slot, destination, pre, candidate, np.zeros(6), entry, None
+                            spec, slot, destination, pre, candidate, rotation, entry, None
                         )
                     except TrajectoryError as exc:  # a line breaks a limit at this entry
-                        candidate.verdicts[(entry, rules[0])] = PlanningError(str(exc))
-                        return Refusal(candidate.verdicts[(entry, rules[0])]), None
+                        candidate.verdicts[key[:1] + (rules[0],) + key[2:]] = PlanningError(
+                            str(exc)
+                        )
+                        return Refusal(PlanningError(str(exc))), None
                 try:
                     rule(alone, 0, len(alone.times) - 1)
                     candidate.verdicts[key] = None
@@ -1168,7 +1206,8 @@ class FetchPlanner:
     ) -> Iterator[tuple]:
         """(candidate, shift, entry, free segment) of the fastest candidates from begin.
 
-        Up to ASSEMBLY_TRIES in order of their total duration, each shifted by whole turns
+        Up to ASSEMBLY_TRIES chains in order of their total duration, each at every tool
+        rotation of the part (joint 6 turned, `rotation_turns`) and shifted by whole turns
         next to begin; a free segment is timed only when its lower bound (each joint's travel
         at full speed, plus the fixed part) could beat the fastest timed so far, and so is a
         pair not timed yet (a ServedLine member, by its lower bound): timed, it stays cached.
@@ -1178,20 +1217,26 @@ class FetchPlanner:
         options, count = [], itertools.count()  # options: a heap by lower bound
 
         def offer(items: list) -> None:
-            """Push the options (one per entry speed) of candidates or pending pairs."""
+            """Push the options (per tool rotation and entry speed) of candidates or pairs."""
             if not items:
                 return
-            shifts, valid = self._turns(items, begin)
+            shifts, valid = self._turns(items, begin, self.rotation_turns(spec))
             pre = np.array([c.paths[0].joints[0] for c in items]) + shifts
-            bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=1)
-            for i in np.flatnonzero(valid):
+            bounds = np.max(np.abs(pre - begin) / self.limits.velocity, axis=-1)
+            # a chain's rotations differ only in joint 6's travel to the pre-grasp: those
+            # with the least are the ones whose free segment can be the fastest
+            travel = np.where(valid, np.abs(pre[..., 5] - begin[5]), np.inf)
+            rank = np.argsort(np.argsort(travel, axis=0, kind='stable'), axis=0)
+            valid &= rank < ROTATIONS_TRIED
+            for r, i in zip(*np.nonzero(valid)):
                 for k, (entry, fixed) in enumerate(items[i].durations.items()):
-                    option = (bounds[i] + fixed, k, next(count), items[i], shifts[i], entry)
+                    option = (bounds[r, i] + fixed, k, next(count), items[i], shifts[r, i], entry)
                     heapq.heappush(options, option)
 
         offer([c for line in lines for c in line.timed + line.members])
         timed, order = [], itertools.count()  # timed: a heap by total duration
-        for _ in range(ASSEMBLY_TRIES):
+        chains = set()  # those yielded, each at one or more tool rotations
+        while len(chains) < ASSEMBLY_TRIES:
             while options and (not timed or options[0][0] < timed[0][0]):
                 _, _, _, candidate, shift, entry = heapq.heappop(options)
                 if isinstance(candidate, Pending):
@@ -1209,16 +1254,21 @@ class FetchPlanner:
                 heapq.heappush(timed, (total, next(order), candidate, shift, entry, free))
             if not timed:
                 return
-            yield heapq.heappop(timed)[2:]
+            best = heapq.heappop(timed)[2:]
+            chains.add(id(best[0]))
+            yield best
 
-    def _turns(self, candidates: list, begin: np.ndarray) -> tuple:
-        """Whole-turn shifts (C, 6) of chains, and whether each chain has one.
+    def _turns(self, candidates: list, begin: np.ndarray, turns: np.ndarray) -> tuple:
+        """Shifts (R, C, 6) of chains at tool rotations, and whether each has one (R, C).
 
-        Each shift puts the chain's pre-grasp next to begin with the whole chain within limits.
+        Joint 6 turned by each of turns (R,) (`rotation_turns`), then whole turns that put the
+        chain's pre-grasp next to begin with the whole chain within limits.
         """
-        pre = np.array([c.paths[0].joints[0] for c in candidates])
-        low = np.array([c.low for c in candidates])
-        high = np.array([c.high for c in candidates])
+        rotated = np.zeros((len(turns), 1, 6))
+        rotated[..., 5] = np.reshape(turns, (-1, 1))
+        pre = np.array([c.paths[0].joints[0] for c in candidates]) + rotated
+        low = np.array([c.low for c in candidates]) + rotated
+        high = np.array([c.high for c in candidates]) + rotated
         base = np.round((begin - pre) / kinematics.TWO_PI)
         shifts = kinematics.TWO_PI * (base[..., None] + np.arange(-2.0, 3.0))
         inside = (low[..., None] + shifts >= self.arm.lower[:, None]) & (
@@ -1226,7 +1276,7 @@ class FetchPlanner:
         )
         cost = np.abs(pre[..., None] + shifts - begin[:, None]) + np.where(inside, 0.0, np.inf)
         best = np.take_along_axis(shifts, np.argmin(cost, axis=-1)[..., None], axis=-1)[..., 0]
-        return best, inside.any(axis=-1).all(axis=-1)
+        return best + rotated, inside.any(axis=-1).all(axis=-1)
 
     def _free_segment(
         self, begin: np.ndarray, candidate: Candidate, shift: np.ndarray, entry: float, slow=1.0
@@ -1305,8 +1355,9 @@ class FetchPlanner:
     ) -> FetchTrajectory:
         """One trajectory: begin, the free segment's samples head, the fixed part at entry.
 
-        head None: the fixed part alone, from begin at the pre-grasp (at rest: for the rules
-        judged by positions only).
+        The fixed part moved by shift (whole turns, and joint 6 by a tool rotation, which
+        turns the waypoints' poses with it). head None: the fixed part alone, from begin at
+        the pre-grasp (at rest: for the rules judged by positions only).
         """
         period = self.workcell.sample_period
         fixed = self._fixed_samples(candidate, entry)
@@ -1330,13 +1381,16 @@ class FetchPlanner:
             np.concatenate([p[k] for p in parts]) for k in range(3)
         )
         times = period * np.arange(count)
+        turn = self.tool_turn * rotation_of(shift)[5]  # the tool's, from the chain's first
         waypoints = tuple(
             Waypoint(
                 name,
                 float(times[marks[name]]),
                 marks[name],
                 positions[marks[name]].copy(),
-                candidate.poses[name],
+                candidate.poses[name]
+                if turn == 0.0
+                else kinematics.rotate_about_tool_axis(candidate.poses[name], [turn])[0],
             )
             for name in CARTESIAN_WAYPOINTS
         )
@@ -1693,13 +1747,29 @@ def carry_estimate(lift, carry, release, limits: Limits, place_speed: float) -> 
     return turn / limits.velocity[0] + float(np.linalg.norm(release - carry)) / place_speed
 
 
+def rotation_of(shift: np.ndarray) -> np.ndarray:
+    """The tool-rotation part of a chain's shift (6,): joint 6's, whole turns aside (0 if none)."""
+    turn = math.remainder(float(shift[5]), kinematics.TWO_PI)
+    return np.array([0.0, 0.0, 0.0, 0.0, 0.0, turn if abs(turn) > 1e-9 else 0.0])
+
+
+def distinct(q: np.ndarray, kept: list) -> bool:
+    """Whether q (6,) is more than 0.1 rad from each of kept (wrapped), whole turns aside."""
+    wrapped = np.remainder(q, kinematics.TWO_PI)
+    return all(
+        np.abs(np.remainder(wrapped - k + math.pi, kinematics.TWO_PI) - math.pi).max() > 0.1
+        for k in kept
+    )
+
+
 def release_turns(difference: float) -> np.ndarray:
     """Yaw turns (rad) from grasp to release, each within half a turn either way.
 
-    The difference and the half turns next to it (a box is the same after half a turn).
+    The difference and the half turn next to it (a box is the same after half a turn); half
+    a turn either way is one release pose, so -pi is left out.
     """
     base = math.remainder(difference, math.pi)
-    return np.array([t for t in (base - math.pi, base, base + math.pi) if abs(t) <= math.pi])
+    return np.array([t for t in (base - math.pi, base, base + math.pi) if -math.pi < t <= math.pi])
 
 
 def part_corners(part: PartType, slot: Slot, grasps: np.ndarray) -> np.ndarray:

@@ -152,9 +152,27 @@ def pose(position, rpy) -> np.ndarray:
 
 def rotate_about_tool_axis(matrix: np.ndarray, angles) -> np.ndarray:
     """Poses (len(angles), 4, 4): matrix turned about its own z axis by each angle (rad)."""
+    angles = np.asarray(angles, dtype=np.float64).reshape(-1)
+    cos, sin = np.cos(angles), np.sin(angles)
     turns = np.repeat(np.eye(4)[None], len(angles), axis=0)
-    turns[:, :3, :3] = Rotation.from_euler('z', np.reshape(angles, (-1, 1))).as_matrix()
+    turns[:, 0, 0], turns[:, 0, 1], turns[:, 1, 0], turns[:, 1, 1] = cos, -sin, sin, cos
     return matrix @ turns
+
+
+def tool_turn_sign(arm: Arm) -> float:
+    """+1 or -1: turning the tool about its own z axis by a is turning the last joint by sign a.
+
+    Holds when the tool's z axis is the last joint's axis (j2n6s300: the end effector points
+    along joint 6, the other way, -1); KinematicsError otherwise.
+    """
+    axis, offset = arm.tool[:3, 2], arm.tool[:3, 3]
+    on_axis = np.allclose(np.abs(axis), [0.0, 0.0, 1.0], atol=1e-6)
+    if not (on_axis and np.allclose(offset[:2], 0.0, atol=1e-6)):
+        raise KinematicsError(
+            f'the tool link {TOOL_LINK} does not lie on the last joint axis: grasp rotations '
+            'about the tool axis need it'
+        )
+    return float(np.sign(axis[2]))
 
 
 def pose_errors(actual: np.ndarray, target: np.ndarray) -> tuple:

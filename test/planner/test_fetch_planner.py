@@ -191,12 +191,12 @@ def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planne
             continue
         checked += 1
         candidates = planner.candidates(planner.task, spec, spec.slots[0], 'handover')
-        shifts, valid = planner._turns(candidates, start)
+        shifts, valid = planner._turns(candidates, start, planner.rotation_turns(spec))
         totals = []
-        for i in np.flatnonzero(valid):
+        for r, i in zip(*np.nonzero(valid)):  # every tool rotation of every chain
             for entry, fixed in candidates[i].durations.items():
                 try:
-                    free = planner._free_segment(start, candidates[i], shifts[i], entry)
+                    free = planner._free_segment(start, candidates[i], shifts[r, i], entry)
                 except ValueError:
                     continue
                 totals.append(free.duration + fixed)
@@ -756,7 +756,9 @@ def test_slots_of_a_stack_share_their_release_branches_and_plan_as_if_alone(plan
     planner.cache.clear()
     solved = []
     original = planner._branches
-    planner._branches = lambda targets: solved.append(len(targets)) or original(targets)
+    planner._branches = lambda targets, *rest: solved.append(len(targets)) or original(
+        targets, *rest
+    )
     try:
         shared = [planner.plan('shelf', slot=i, destination=tray) for i in range(3)]
     finally:
@@ -769,3 +771,28 @@ def test_slots_of_a_stack_share_their_release_branches_and_plan_as_if_alone(plan
         assert alone.duration == trajectory.duration
         assert np.array_equal(alone.positions, trajectory.positions)
     assert len({round(t.waypoint('grasp').pose[2, 3], 4) for t in shared}) == 3  # three slots
+
+
+def test_the_grasp_rotation_follows_joint_6_of_the_start(planner, fresh):
+    """A column may be grasped at any of its twelve rotations: the chains solved at the first
+    are turned by joint 6 to those nearest the start, and the fixed part is the same chain."""
+    spec = planner.parts['long_column']
+    poses = fetch_planner.grasp_poses(spec, spec.slots[0])
+    base = planner.plan('long_column', slot=0)
+    rest = base.duration - base.waypoint('pre_grasp').time
+    rotations = set()
+    for degrees in (0, 60, 120, 180):
+        start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, degrees])
+        trajectory = planner.plan('long_column', start, slot=0)
+        planner.validate(trajectory)
+        _, off = kinematics.pose_errors(poses, trajectory.waypoint('grasp').pose[None])
+        assert off.min() < 1e-6  # at one of the part's rotations
+        rotations.add(int(np.argmin(off)))
+        fixed = trajectory.duration - trajectory.waypoint('pre_grasp').time
+        assert fixed == pytest.approx(rest, abs=0.011)  # the same chain, turned
+        pre = trajectory.waypoint('pre_grasp').index
+        turn = trajectory.positions[pre:] - base.positions[base.waypoint('pre_grasp').index :]
+        whole = np.round(turn[:, :5] / kinematics.TWO_PI) * kinematics.TWO_PI
+        assert np.allclose(turn[:, :5], whole)  # joints 1-5: the same, whole turns aside
+        assert np.ptp(turn[:, 5]) < 1e-9  # joint 6 turned by one constant
+    assert len(rotations) == 4

@@ -2,6 +2,7 @@
 IK.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -248,3 +249,21 @@ def test_follow_path_fails_a_path_whose_knots_are_too_far_apart(arm):
     joints, loose = kinematics.follow_path(arm, path[None], HOME[None], SETTINGS, 0.2)
     assert strict.tolist() == [False] and loose.tolist() == [True]
     assert np.abs(np.diff(joints[0], axis=0)).max() == pytest.approx(0.15, abs=1e-3)
+
+
+def test_turning_the_tool_about_its_axis_is_turning_joint_6(arm):
+    sign = kinematics.tool_turn_sign(arm)
+    assert sign == -1.0  # the end effector points along joint 6, the other way
+    q = kinematics.random_configurations(arm, 20, np.random.default_rng(4))
+    for angle in (0.3, math.pi / 2, math.pi):
+        turned = q + np.array([0, 0, 0, 0, 0, sign * angle])
+        expected = kinematics.rotate_about_tool_axis(np.eye(4), [angle])[0]
+        moved = kinematics.forward(arm, q) @ expected
+        assert np.allclose(kinematics.forward(arm, turned), moved, atol=1e-6)
+
+
+def test_a_tool_off_the_last_joint_axis_is_refused(arm):
+    offset = arm.tool.copy()
+    offset[0, 3] += 0.01
+    with pytest.raises(KinematicsError, match='last joint axis'):
+        kinematics.tool_turn_sign(dataclasses.replace(arm, tool=offset))
