@@ -108,20 +108,32 @@ def lower_bound(trajectory: FetchTrajectory, velocity: np.ndarray) -> float:
 
 
 def jerk_limited_bound(trajectory: FetchTrajectory, limits: Limits) -> float:
-    """Tighter lower bound (s): each leg's slowest joint from rest to rest within all its limits.
+    """Tighter lower bound (s): each leg's slowest joint from rest to rest within its limits.
 
-    A joint that travels D in total over a leg between rests needs at least the time-optimal
-    rest-to-rest time over D within its velocity, acceleration and jerk limits (ruckig, one
-    joint): a leg that turns back is two such moves, which, run one after the other without
-    turning, cover D no faster. Plus the time at rest, as in lower_bound.
+    A joint that moves one way over a leg between rests (D in all) needs at least the
+    time-optimal rest-to-rest time over D within its velocity, acceleration and jerk limits
+    (ruckig, one joint). One that turns back is bounded without its jerk limit: its speed
+    |q'| starts and ends at 0, stays within v and changes no faster than a, so covering D
+    takes at least D / v + v / a (2 sqrt(D / a) if it never reaches v); at a turn its
+    acceleration need not be zero, so the jerk-limited time of D would not bound it. Plus the
+    time at rest, as in lower_bound.
     """
     total = resting_time(trajectory)
-    for travel in leg_travels(trajectory):
+    for travel, monotone in zip(leg_travels(trajectory), leg_monotone(trajectory)):
         total += max(
             rest_to_rest(np.zeros(1), travel[j : j + 1], joint_limits(limits, j), 1e-4).duration
+            if monotone[j]
+            else trapezoid_time(travel[j], limits.velocity[j], limits.acceleration[j])
             for j in range(len(travel))
         )
     return total
+
+
+def trapezoid_time(distance: float, velocity: float, acceleration: float) -> float:
+    """Shortest time (s) to cover distance from rest to rest within velocity and acceleration."""
+    if distance >= velocity**2 / acceleration:
+        return distance / velocity + velocity / acceleration
+    return 2.0 * math.sqrt(distance / acceleration)
 
 
 def joint_limits(limits: Limits, joint: int) -> Limits:
@@ -133,10 +145,24 @@ def joint_limits(limits: Limits, joint: int) -> Limits:
 
 def leg_travels(trajectory: FetchTrajectory) -> list:
     """Each joint's summed travel (rad) per leg between rests: start, grasp, release, end."""
+    steps = np.abs(np.diff(trajectory.positions, axis=0))
+    return [steps[first:last].sum(axis=0) for first, last in legs(trajectory)]
+
+
+def leg_monotone(trajectory: FetchTrajectory) -> list:
+    """Per leg, whether each joint moves one way only (6,) over it."""
+    steps = np.diff(trajectory.positions, axis=0)
+    return [
+        np.all(steps[first:last] >= 0.0, axis=0) | np.all(steps[first:last] <= 0.0, axis=0)
+        for first, last in legs(trajectory)
+    ]
+
+
+def legs(trajectory: FetchTrajectory) -> list:
+    """(first, last) sample indices of the legs between rests: start, grasp, release, end."""
     rests = [0] + [trajectory.waypoint(n).index for n in ('grasp', 'release')]
     rests.append(len(trajectory.times) - 1)
-    steps = np.abs(np.diff(trajectory.positions, axis=0))
-    return [steps[first:last].sum(axis=0) for first, last in zip(rests[:-1], rests[1:])]
+    return list(zip(rests[:-1], rests[1:]))
 
 
 def resting_time(trajectory: FetchTrajectory) -> float:
@@ -156,7 +182,8 @@ def print_fetches(planner: FetchPlanner) -> None:
     print(
         f'task {planner.task}: fetches (s); bound: slowest joint per leg at the velocity '
         f'limit plus rest; targets: release < {RELEASE_TARGET:.0f} s, ratio <= {RATIO_TARGET}; '
-        'floor: slowest joint per leg from rest to rest within all its limits, plus rest'
+        'floor: slowest joint per leg from rest to rest within its limits (no jerk limit '
+        'where it turns back), plus rest'
     )
     print(
         f'  {"part":<14}{"slot":<{width}}{"to":<10}{"from":<8}{"duration":>9}{"release":>9}'

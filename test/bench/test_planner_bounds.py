@@ -82,3 +82,31 @@ def test_the_fetch_tables_report_a_refused_fetch_and_go_on(planner, capsys):
     assert all('tray_3' in line and '9.8 mm of person (test)' in line for line in refused)
     assert f'all {4 * slots} fetches ({slots} refused)' in '\n'.join(lines)
     assert sum(' tray_2 ' in line and 'chained' in line for line in lines) == slots
+
+
+def test_a_joint_that_turns_back_is_bounded_by_its_speed_and_acceleration_only(planner):
+    """Out and back within a leg: the floor counts the distance both ways at v and a, which no
+    motion within those limits beats, and stays below the jerk-limited moves that made it."""
+    limits = planner.limits
+    start = planner.workcell.home
+    period = planner.workcell.sample_period
+    away = start + np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.6])
+    out = sample_segment(rest_to_rest(start, away, limits, period), period)[0]
+    back = sample_segment(rest_to_rest(away, start, limits, period), period)[0]
+    positions = np.vstack([start[None], out, back, back[-1:], back[-1:]])
+    count = len(positions)
+    planned = planner.plan('short_column', slot=0)
+    fetch = dataclasses.replace(
+        planned,
+        times=period * np.arange(count),
+        positions=positions,
+        waypoints=tuple(
+            dataclasses.replace(planned.waypoint(name), index=k)
+            for name, k in (('grasp', count - 2), ('release', count - 1))
+        ),
+    )
+    v, a = limits.velocity[5], limits.acceleration[5]
+    assert v * v / a < 1.2  # it reaches full speed over the 1.2 rad
+    floor = jerk_limited_bound(fetch, limits)
+    assert floor == pytest.approx(1.2 / v + v / a + 2 * period)
+    assert floor < (len(out) + len(back)) * period
