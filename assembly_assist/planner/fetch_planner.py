@@ -141,6 +141,9 @@ ROTATIONS_TRIED = 2
 CHECKED_TRIES = 6
 #: Samples of a candidate's carry segment checked for tilt while choosing (validate: all).
 TILT_SAMPLES = 25
+#: Tool rotations whose poses the random-restart IK solves (`ik_rotations`): the columns'
+#: twelve found the same three configurations as four, in more time.
+IK_ROTATIONS = 4
 #: Distinct IK branches kept per IK target (configurations 0.1 rad apart, turns aside).
 BRANCHES = 2
 #: Share of the person's max_speed the planner aims at, against sampling round-off.
@@ -503,9 +506,14 @@ class FetchPlanner:
         return self.tool_turn * (rotations - rotations[0])
 
     def _solve_grasps(self, part: PartType, slot: Slot) -> np.ndarray:
-        """Random-restart IK of every grasp rotation, turned back to the first (`_branches`)."""
-        targets = grasp_poses(part, slot)
-        joints, _ = self._branches(targets, self.rotation_turns(part), np.zeros(len(targets)))
+        """Random-restart IK of the grasp at some rotations, turned back to the first.
+
+        `ik_rotations`, `_branches`.
+        """
+        solved = ik_rotations(part)
+        targets = grasp_poses(part, slot)[solved]
+        turns = self.rotation_turns(part)[solved]
+        joints, _ = self._branches(targets, turns, np.zeros(len(targets)))
         if not len(joints):
             raise PlanningError(
                 f"slot '{slot.name}' of part '{part.name}': grasp pose unreachable: "
@@ -588,17 +596,18 @@ class FetchPlanner:
         )
         grasp_ok = approach_ok & lift_ok
         # release poses: the part turned by every release turn, at the first rotation (solved
-        # with every rotation's poses, turned back, as the grasps)
+        # with the poses of the ik_rotations, turned back, as the grasps)
         turns = release_turns(destination.yaw - slot.yaw)
         point = destination.point + np.array([0.0, 0.0, part.grasp_height * destination.base])
-        targets = np.array([turned_pose(pose, t, point) for pose in rotated for t in turns])
+        solved = ik_rotations(part)
+        targets = np.array([turned_pose(p, t, point) for p in rotated[solved] for t in turns])
         shared_key = (task, part.name, round(slot.yaw, 9), destination.name)
         shared = self.releases.get(shared_key)
         if shared is None:
             release_joints, release_turn = self._branches(
                 targets,
-                np.repeat(self.rotation_turns(part), len(turns)),
-                np.tile(np.arange(len(turns)), len(rotated)),
+                np.repeat(self.rotation_turns(part)[solved], len(turns)),
+                np.tile(np.arange(len(turns)), len(solved)),
             )
         else:
             release_joints, release_turn = shared.joints, shared.turn
@@ -1745,6 +1754,14 @@ def carry_estimate(lift, carry, release, limits: Limits, place_speed: float) -> 
         math.remainder(azimuth(release) - azimuth(carry), kinematics.TWO_PI)
     )
     return turn / limits.velocity[0] + float(np.linalg.norm(release - carry)) / place_speed
+
+
+def ik_rotations(part: PartType) -> np.ndarray:
+    """Indices of the tool rotations whose poses the IK solves: at most IK_ROTATIONS, spread.
+
+    The first among them; their solutions, turned back to it, seed the others' too.
+    """
+    return np.arange(0, len(part.tool_rotations), -(-len(part.tool_rotations) // IK_ROTATIONS))
 
 
 def rotation_of(shift: np.ndarray) -> np.ndarray:
