@@ -378,6 +378,7 @@ class CollisionChecker:
         self.objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.bodies]
         self.obstacle_objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.obstacles]
         self.moving = [i for i, body in enumerate(self.bodies) if body.reach.any()]
+        self.turning = {i for i, body in enumerate(self.bodies) if body.reach[-1] > 0.0}
         wanted = {frozenset(pair) for pair in SELF_PAIRS}
         self.self_pairs = [
             (i, k)
@@ -403,6 +404,24 @@ class CollisionChecker:
         The whole check's verdict on those samples alone (the range check of a FetchPlanner).
         """
         self.check(trajectory, first, last)
+
+    def holds_when_turned(self, error: PlanningError) -> bool:
+        """Whether a refusal of this check stands at every turn of the last joint.
+
+        A CollisionError between bodies the last joint does not move (not the hand or a
+        finger: the carried part, the other links, the obstacles).
+        """
+        turning = {self.bodies[i].label for i in self.turning}
+        return isinstance(error, CollisionError) and not {error.body, error.obstacle} & turning
+
+    def check_range_turned(self, trajectory: Trajectory, first: int, last: int) -> None:
+        """check_range of a motion that passed it with the last joint turned by a constant.
+
+        Only the pairs with a body the last joint moves (the hand and fingers) are checked:
+        the other links are where they were, and so is the carried part (held as it stood in
+        its slot, it turns with the hand's grasp), so their pairs keep their verdict.
+        """
+        self.check(trajectory, first, last, turned=True)
 
     def scene(self, trajectory: Trajectory, first: int = 0, last: int | None = None) -> tuple:
         """Bodies, their FCL objects, and the pairs checked on samples first..last of a fetch.
@@ -469,13 +488,22 @@ class CollisionChecker:
         ]
         return bodies, objects, _cut(pairs, first, last)
 
-    def check(self, trajectory: Trajectory, first: int = 0, last: int | None = None) -> CheckStats:
+    def check(
+        self, trajectory: Trajectory, first: int = 0, last: int | None = None, turned=False
+    ) -> CheckStats:
         """Check samples first..last of a fetch (None: to its end); raise CollisionError.
 
         Returns what the check did. The checked samples start every STEP samples from first.
+        turned: only the pairs with a body the last joint moves (`check_range_turned`).
         """
         last = len(trajectory.times) - 1 if last is None else last
         bodies, objects, pairs = self.scene(trajectory, first, last)
+        if turned:
+            pairs = [
+                (a, b, box, segments)
+                for a, b, box, segments in pairs
+                if a in self.turning or (not box and b in self.turning)
+            ]
         shifted = [
             (a, b, box, [(lo - first, hi - first, keep) for lo, hi, keep in segments])
             for a, b, box, segments in pairs

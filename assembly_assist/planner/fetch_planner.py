@@ -135,9 +135,9 @@ NEAREST = 2
 ASSEMBLY_TRIES = 8
 #: Tool rotations of a chain timed from a start: those nearest it in joint 6.
 ROTATIONS_TRIED = 2
-#: Validated chains offered to the checks (collisions) in turn, fastest first. With 4, the
-#: long board's chained fetch to tray_3 had its only passing chain fifth (the faster ones
-#: bring its far end within the clearance of the person) and was refused.
+#: Validated candidates offered to the checks (collisions) in turn, fastest first. With 4,
+#: the long board's fetch to tray_3 chained from tray_2 had its first passing chain after
+#: four refused ones (they bring its far end within the clearance of the person).
 CHECKED_TRIES = 6
 #: Samples of a candidate's carry segment checked for tilt while choosing (validate: all).
 TILT_SAMPLES = 25
@@ -1073,18 +1073,18 @@ class FetchPlanner:
         The fastest candidates from begin are tried in turn (`_timed`): first
         their fixed part (pre-grasp to retreat, at the entry speed) by validation's rules and
         the range checks (`_fixed_refusal`, remembered), then the whole fetch's limits and
-        its free segment; up to CHECKED_TRIES chains whose fixed part validates are offered to
-        the checks, each at its fastest tool rotation that validates (a chain refused at one is
-        not tried at the others: only the hand and fingers turn with joint 6, the carried part
-        and the rest of the arm move as before). Raises PlanningError when none validates.
+        its free segment; up to CHECKED_TRIES whose fixed part validates are offered to the
+        checks. A fixed part refused for bodies that no tool rotation moves (a check's
+        holds_when_turned) is not offered at the chain's other rotations: only the hand and
+        fingers turn with joint 6. Raises PlanningError when none validates.
         """
         failure = 'no candidate chain can be reached from the start within the joint limits'
-        refused, chains = None, set()
+        refused, offered, unturnable = None, 0, set()
         for candidate, shift, entry, free in self._timed(
             spec, slot, destination, begin, raise_by, skip
         ):
-            if id(candidate) in chains:
-                continue  # refused at another tool rotation: its part and arm are as there
+            if id(candidate) in unturnable:
+                continue  # a check refused it for bodies that no tool rotation moves
 
             def planned(candidate=candidate, shift=shift, entry=entry, free=free):
                 """The fetch as planned, not slowed: to name a remembered refusal's time."""
@@ -1115,15 +1115,17 @@ class FetchPlanner:
             if invalid is not None:
                 failure = invalid  # its samples break a limit or a rule: the next fastest
                 continue
-            chains.add(id(candidate))
+            offered += 1
             if refusal is None:
                 refusal = self._free_refusal(trajectory)
                 if refusal is None:
                     return trajectory
+            elif any(getattr(c, 'holds_when_turned', _never)(refusal.found) for c in self.checks):
+                unturnable.add(id(candidate))
             refused = refused or refusal
-            if len(chains) == CHECKED_TRIES:
+            if offered == CHECKED_TRIES:
                 break
-        if not chains:
+        if not offered:
             reason = failure.error() if isinstance(failure, Refusal) else failure
             raise PlanningError(
                 f"fetch of {spec.name} from slot '{slot.name}' to {destination}: {reason}"
@@ -1146,12 +1148,19 @@ class FetchPlanner:
         check_range, judged once per candidate, entry speed and tool rotation (the rotation
         part of shift) on the fixed part alone (a trajectory from the pre-grasp, without the
         shift's whole turns: those rules judge by positions, the same after whole turns) and
-        remembered, a refusal too. A line of the fixed part that cannot be sampled within the
-        joint limits is validation's refusal. fetch() gives the fetch itself, on which a
-        refusal is found again when reported, to name its time there.
+        remembered, a refusal too. A check with check_range_turned that passed the chain at
+        another rotation judges it there (the pairs the turn changes: the hand and fingers).
+        A line of the fixed part that cannot be sampled within the joint limits is
+        validation's refusal. fetch() gives the fetch itself, on which a refusal is found
+        again when reported, to name its time there.
         """
         rules = [self._check_samples] + [
             check.check_range for check in self.checks if hasattr(check, 'check_range')
+        ]
+        turned = [None] + [
+            getattr(check, 'check_range_turned', None)
+            for check in self.checks
+            if hasattr(check, 'check_range')
         ]
         rotation = rotation_of(shift)
         alone = None
@@ -1169,8 +1178,12 @@ class FetchPlanner:
                             str(exc)
                         )
                         return Refusal(PlanningError(str(exc))), None
+                passed = turned[k] is not None and any(
+                    other[:2] == key[:2] and verdict is None
+                    for other, verdict in candidate.verdicts.items()
+                )
                 try:
-                    rule(alone, 0, len(alone.times) - 1)
+                    (turned[k] if passed else rule)(alone, 0, len(alone.times) - 1)
                     candidate.verdicts[key] = None
                 except PlanningError as exc:
                     candidate.verdicts[key] = exc
@@ -1762,6 +1775,11 @@ def ik_rotations(part: PartType) -> np.ndarray:
     The first among them; their solutions, turned back to it, seed the others' too.
     """
     return np.arange(0, len(part.tool_rotations), -(-len(part.tool_rotations) // IK_ROTATIONS))
+
+
+def _never(error: PlanningError) -> bool:
+    """A check's refusal that may not hold at another tool rotation (no holds_when_turned)."""
+    return False
 
 
 def rotation_of(shift: np.ndarray) -> np.ndarray:

@@ -414,3 +414,55 @@ def test_a_workcell_with_overlapping_storage_gets_no_checker(shelf_planner):
     crowded = dataclasses.replace(cell, tasks={**cell.tasks, 'bookcase': onto})
     with pytest.raises(WorkcellError, match='task bookcase: the parts in storage slots'):
         CollisionChecker(shelf_planner.arm, crowded, 'bookcase')
+
+
+def test_turning_joint_6_moves_only_the_hand_and_fingers(checker, fetch):
+    """What check_range_turned rests on: with joint 6 turned by a constant, every other body and
+    the carried part are where they were at every sample; the turned check has the pairs of
+    the bodies that moved."""
+    turned = dataclasses.replace(fetch, positions=fetch.positions + [0, 0, 0, 0, 0, 0.7])
+    bodies, _, pairs = checker.scene(fetch)
+    again, _, turned_pairs = checker.scene(turned)
+    assert [p[:3] for p in pairs] == [p[:3] for p in turned_pairs]
+    before = checker._poses(bodies, fetch.positions)
+    after = checker._poses(again, turned.positions)
+    moved = np.abs(after - before).max(axis=(0, 2, 3)) > 1e-6
+    assert set(np.flatnonzero(moved)) == checker.turning  # the hand and the fingers only
+    assert {bodies[i].link for i in checker.turning} >= {'j2n6s300_link_6'}
+    assert not moved[len(checker.bodies)]  # the carried part
+
+
+def test_the_turned_check_catches_the_hand_and_leaves_the_rest_to_the_first(shelf_planner, fetch):
+    lift, release = fetch.waypoint('lift').index, fetch.waypoint('release').index
+    middle = (lift + release) // 2
+    hand = kinematics.forward(shelf_planner.arm, fetch.positions[middle])[:3, 3]
+    frames = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
+    elbow = frames.model.link_poses(fetch.positions[middle][None])['j2n6s300_link_3'][0][:3, 3]
+    last = len(fetch.times) - 1
+    for centre, caught_turned in ((hand + [0, 0, 0.03], True), (elbow, False)):
+        block = Obstacle('block', centre, np.array([0.04, 0.04, 0.04]))
+        checker = CollisionChecker(
+            shelf_planner.arm, with_obstacles(shelf_planner.workcell, [block]), 'shelf_game'
+        )
+        with pytest.raises(CollisionError, match='block'):
+            checker.check_range(fetch, 0, last)
+        if caught_turned:
+            with pytest.raises(CollisionError, match='block') as error:
+                checker.check_range_turned(fetch, 0, last)
+            assert bodies_turning(checker, error.value.body)
+        else:
+            assert checker.check_range_turned(fetch, 0, last) is None
+
+
+def bodies_turning(checker, label):
+    return any(checker.bodies[i].label == label for i in checker.turning)
+
+
+def test_a_refusal_holds_at_every_tool_rotation_unless_the_hand_or_a_finger_is_in_it(checker):
+    labels = [checker.bodies[i].label for i in checker.turning]
+    finger = next(label for label in labels if 'finger' in label)
+    assert checker.holds_when_turned(CollisionError('carried shelf', 'person', 1.0, 0.0, 0.01))
+    assert checker.holds_when_turned(CollisionError('j2n6s300_link_3', 'table', 1.0, 0.0, 0.01))
+    assert not checker.holds_when_turned(CollisionError(finger, 'table', 1.0, 0.0, 0.01))
+    assert not checker.holds_when_turned(CollisionError('j2n6s300_link_base', finger, 1, 0, 0.01))
+    assert not checker.holds_when_turned(PlanningError('some other check'))

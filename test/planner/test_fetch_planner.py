@@ -796,3 +796,54 @@ def test_the_grasp_rotation_follows_joint_6_of_the_start(planner, fresh):
         assert np.allclose(turn[:, :5], whole)  # joints 1-5: the same, whole turns aside
         assert np.ptp(turn[:, 5]) < 1e-9  # joint 6 turned by one constant
     assert len(rotations) == 4
+
+
+def test_another_tool_rotation_of_a_checked_chain_checks_only_the_hand_again(planner, fresh):
+    """The fixed part passed the collision check at one rotation: at another only the pairs of
+    the bodies joint 6 turns are checked (`check_range_turned`), and the fetch is the same."""
+    checker = next(c for c in planner.checks if hasattr(c, 'check_range_turned'))
+    calls = []
+    spec = planner.parts['long_column']
+    planner.cache.clear()
+    planner.grasps.pop((planner.task, 'long_column', spec.slots[0].name))
+    planner.plan('long_column', slot=0)  # from home: the full check of its chain
+    start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, 90])
+    original = checker.check_range_turned
+    checker.check_range_turned = lambda *args: calls.append(args) or original(*args)
+    try:
+        turned = planner.plan('long_column', start, slot=0)
+    finally:
+        del checker.check_range_turned
+    assert calls  # the chain at the rotation nearest the new start, hand and fingers only
+    planner.validate(turned)
+    checker(turned)  # the whole check agrees
+
+
+def test_a_chain_refused_at_one_tool_rotation_is_still_tried_at_the_others(planner):
+    """A check that refuses some hand orientations (as a finger collision would) leaves the
+    chain's other rotations: each start gets a fetch, as fast as without the check."""
+    spec = planner.parts['long_column']
+    poses = fetch_planner.grasp_poses(spec, spec.slots[0])
+
+    class EvenRotations:
+        """Refuses the long column's fixed part when grasped at an even rotation index."""
+
+        def __call__(self, trajectory):
+            pass
+
+        def check_range(self, trajectory, first, last):
+            grasp = trajectory.waypoint('grasp')
+            if trajectory.part == 'long_column' and first <= grasp.index <= last:
+                _, off = kinematics.pose_errors(poses, grasp.pose[None])
+                if int(np.argmin(off)) % 2 == 0:
+                    raise PlanningError('a finger hits the rack (test)')
+
+    picky = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[EvenRotations()])
+    free = FetchPlanner(planner.workcell, planner.arm, 'shelf_game')
+    for degrees in range(0, 360, 45):
+        start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, degrees])
+        fetch = picky.plan('long_column', start, slot=0)
+        _, off = kinematics.pose_errors(poses, fetch.waypoint('grasp').pose[None])
+        assert int(np.argmin(off)) % 2 == 1
+        # every other rotation is left: joint 6's free move at most 30 degrees longer
+        assert fetch.duration <= free.plan('long_column', start, slot=0).duration + 0.6
