@@ -324,6 +324,8 @@ class Refusal:
                 self.again()
             except PlanningError as exc:
                 return exc
+            except TrajectoryError as exc:  # a line of the fixed part breaks a limit
+                return PlanningError(str(exc))
         return self.found
 
 

@@ -847,3 +847,15 @@ def test_a_chain_refused_at_one_tool_rotation_is_still_tried_at_the_others(plann
         assert int(np.argmin(off)) % 2 == 1
         # every other rotation is left: joint 6's free move at most 30 degrees longer
         assert fetch.duration <= free.plan('long_column', start, slot=0).duration + 0.6
+
+
+def test_a_remembered_refusal_of_a_line_beyond_a_limit_stays_a_planning_error():
+    """Found again on the fetch, a fixed part whose line breaks a limit raises TrajectoryError
+    while assembling: the refusal still reports a PlanningError (the node catches those)."""
+
+    def again():
+        raise TrajectoryError('a Cartesian line cannot be timed within the limits')
+
+    error = fetch_planner.Refusal(PlanningError('remembered'), again).error()
+    assert isinstance(error, PlanningError)
+    assert 'cannot be timed' in str(error)
