@@ -1275,10 +1275,14 @@ class FetchPlanner:
                 except TrajectoryError:
                     continue
                 total = free.duration + candidate.durations[entry]
-                heapq.heappush(timed, (total, next(order), candidate, shift, entry, free))
+                # of equally fast rotations, one whose fixed part was judged already
+                turn = round(rotation_of(shift)[5], 9)
+                judged = any(k[0] == entry and k[2] == turn for k in candidate.verdicts)
+                item = (total, not judged, next(order), candidate, shift, entry, free)
+                heapq.heappush(timed, item)
             if not timed:
                 return
-            best = heapq.heappop(timed)[2:]
+            best = heapq.heappop(timed)[3:]
             chains.add(id(best[0]))
             yield best
 
