@@ -74,9 +74,10 @@ class Probe:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticStatus
         from rclpy.context import Context
+        from rclpy.duration import Duration
         from rclpy.executors import SingleThreadedExecutor
         from std_msgs.msg import String
-        self.rclpy, self.String = rclpy, String
+        self.rclpy, self.String, self.Duration = rclpy, String, Duration
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node('test_probe', context=self.context)
@@ -130,6 +131,10 @@ class Probe:
             if once:
                 assert self.spin_until(lambda: publisher.get_subscription_count() > 0, timeout)
                 publisher.publish(self.String(data=text))
+                # before the fresh publisher goes: the node's reader may learn of it only after
+                # the publisher saw the reader, and a publisher destroyed first loses the message
+                acked = publisher.wait_for_all_acked(self.Duration(seconds=timeout))
+                assert acked, f'{text!r} not acknowledged'
             else:
                 self.publish(key, text)
             assert self.spin_until(lambda: len(self.statuses) > statuses and (

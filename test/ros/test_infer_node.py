@@ -48,8 +48,13 @@ def settle(probe, quiet=1.0, timeout=60.0):
 
 
 def started(probe, *publishers):
-    """Wait for the node's first prediction and for it to subscribe to ``publishers``."""
+    """Wait for the node's first prediction, and for it to subscribe to ``publishers``.
+
+    Then until no status comes for half a second: the first status, if the probe gets it, still
+    on its way would pass for the answer to the next input.
+    """
     assert probe.spin_until(lambda: probe.predictions, 20), 'no first prediction'
+    assert settle(probe, quiet=0.5)
     for key in publishers:
         probe.wait_matched(key)
 
