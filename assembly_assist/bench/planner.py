@@ -46,6 +46,7 @@ def run(args=None) -> int:
         )
         print_planning_times(planner)
         print_fetches(planner)
+        print_handover_chained(planner)
         print_breakdown(planner)
         print_random_starts(planner)
     print_ik(arm, planner.restarts)
@@ -227,6 +228,33 @@ def print_fetches(planner: FetchPlanner) -> None:
     print(
         f'  floor / bound {gaps.min():.2f}..{gaps.max():.2f}: along its own path, no timing '
         f'brings {np.mean(gaps > RATIO_TARGET):.0%} of the fetches within {RATIO_TARGET} of it'
+    )
+
+
+def print_handover_chained(planner: FetchPlanner) -> None:
+    """Releases at the handover when the fetch starts where the last one ended.
+
+    For every slot: from the retreat of a fetch of it to each tray slot and to the handover,
+    as a request that follows a staged part starts (the table above starts them from home).
+    """
+    releases, refused = [], 0
+    for part, spec in planner.parts.items():
+        for i in range(len(spec.slots)):
+            for before in [slot.name for slot in planner.workcell.tray] + [HANDOVER]:
+                try:
+                    start = planner.plan(part, slot=i, destination=before).positions[-1]
+                    releases.append(planner.plan(part, start, slot=i).release_time)
+                except PlanningError:
+                    refused += 1
+    if not releases:
+        print(f'  handover after another fetch: all {refused} refused')
+        return
+    releases = np.array(releases)
+    print(
+        f'  handover after another fetch of the slot (from a tray slot or the handover): '
+        f'release {releases.min():.2f}..{releases.max():.2f} s, '
+        f'{int(np.sum(releases < RELEASE_TARGET))} of {len(releases)} under '
+        f'{RELEASE_TARGET:.0f} s ({refused} refused)'
     )
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from assembly_assist.bench.planner import (
     lower_bound,
     print_breakdown,
     print_fetches,
+    print_handover_chained,
 )
 from assembly_assist.planner.errors import PlanningError
 from assembly_assist.planner.fetch_planner import FetchPlanner
@@ -110,3 +112,19 @@ def test_a_joint_that_turns_back_is_bounded_by_its_speed_and_acceleration_only(p
     floor = jerk_limited_bound(fetch, limits)
     assert floor == pytest.approx(1.2 / v + v / a + 2 * period)
     assert floor < (len(out) + len(back)) * period
+
+
+def test_the_handover_after_another_fetch_counts_every_slot_and_its_refusals(planner, capsys):
+    """From each tray slot's retreat and the handover's: a refused fetch before counts once."""
+
+    def no_tray_3(trajectory):
+        if trajectory.destination == 'tray_3':
+            raise PlanningError('carried part comes within 9.8 mm of person (test)')
+
+    refusing = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[no_tray_3])
+    print_handover_chained(refusing)
+    [line] = capsys.readouterr().out.splitlines()
+    slots = sum(len(spec.slots) for spec in refusing.parts.values())
+    under, planned = map(int, re.search(r'(\d+) of (\d+) under', line).groups())
+    assert planned == 3 * slots and line.endswith(f'({slots} refused)')
+    assert 0 < under <= planned
