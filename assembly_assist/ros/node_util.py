@@ -178,7 +178,10 @@ def run_node(make_node, startup_errors: tuple, name: str, args=None) -> int:
     ``startup_errors`` (the project's own error types: a bad model or workcell) or a parameter
     rclpy refuses (of a wrong type or out of its range), raised while the node is built, is one
     line on stderr, ``<name>: error: ...``, and exit code 1. Nothing is caught around
-    ``spin``: a bug in a callback prints its traceback.
+    ``spin``: a bug in a callback prints its traceback. One exception: a RuntimeError once
+    Ctrl-C has shut the context down is one line and exit code 0, as the interrupt it is
+    (under load rclpy can fail to take a message then: 'Unable to convert call argument',
+    seen in one demo run of 30 here, and ros/joint_state_publisher#117).
     """
     try:
         check_params_files(sys.argv if args is None else args, name)
@@ -200,6 +203,10 @@ def run_node(make_node, startup_errors: tuple, name: str, args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError as error:
+        if rclpy.ok():
+            raise  # not shutting down: a bug
+        print(f'{name}: stopped while taking a message: {error}', file=sys.stderr)
     finally:
         if node is not None:
             node.destroy_node()

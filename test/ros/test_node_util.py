@@ -86,3 +86,36 @@ def test_log_throttle_logs_a_warning_once_per_interval_and_counts_the_rest():
     assert not throttle.allow('c', 15.0)                 # two distinct ones already this interval
     assert throttle.allow('c', 20.1)                     # 'a' and 'b' are old by then
     assert throttle.suppressed == 2
+
+
+class _Idle:
+    """A node stand-in for run_node: nothing to spin."""
+
+    def destroy_node(self):
+        pass
+
+
+def test_a_message_that_cannot_be_taken_while_shutting_down_is_a_clean_stop(monkeypatch,
+                                                                            capsys):
+    """rclpy can raise RuntimeError from take_message once Ctrl-C shut the context down."""
+    import rclpy
+
+    from assembly_assist.ros import node_util
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(DOMAIN_ID))
+
+    def interrupted(node):
+        rclpy.shutdown()  # what rclpy's SIGINT handler does before the take fails
+        raise RuntimeError("Unable to convert call argument '0' to Python object")
+
+    monkeypatch.setattr(node_util.rclpy, 'spin', interrupted)
+    assert run_node(_Idle, (), 'infer_node', ['infer_node']) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["infer_node: stopped while taking a message: Unable to convert call "
+                   "argument '0' to Python object"]
+
+    def bug(node):
+        raise RuntimeError('a bug in a callback')
+
+    monkeypatch.setattr(node_util.rclpy, 'spin', bug)
+    with pytest.raises(RuntimeError, match='a bug in a callback'):
+        run_node(_Idle, (), 'infer_node', ['infer_node'])
