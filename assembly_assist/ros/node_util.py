@@ -180,8 +180,8 @@ def run_node(make_node, startup_errors: tuple, name: str, args=None) -> int:
     line on stderr, ``<name>: error: ...``, and exit code 1. Nothing is caught around
     ``spin``: a bug in a callback prints its traceback. One exception: a RuntimeError once
     Ctrl-C has shut the context down is one line and exit code 0, as the interrupt it is
-    (under load rclpy can fail to take a message then: 'Unable to convert call argument',
-    seen in one demo run of 30 here, and ros/joint_state_publisher#117).
+    (under load rclpy can fail to take a message then, 'Unable to convert call argument',
+    as ros/joint_state_publisher#117 reports too).
     """
     try:
         check_params_files(sys.argv if args is None else args, name)
