@@ -1122,7 +1122,10 @@ class FetchPlanner:
                 refusal = self._free_refusal(trajectory)
                 if refusal is None:
                     return trajectory
-            elif any(getattr(c, 'holds_when_turned', _never)(refusal.found) for c in self.checks):
+            elif any(
+                hasattr(c, 'holds_when_turned') and c.holds_when_turned(refusal.found)
+                for c in self.checks
+            ):
                 unturnable.add(id(candidate))
             refused = refused or refusal
             if offered == CHECKED_TRIES:
@@ -1156,18 +1159,15 @@ class FetchPlanner:
         validation's refusal. fetch() gives the fetch itself, on which a refusal is found
         again when reported, to name its time there.
         """
-        rules = [self._check_samples] + [
-            check.check_range for check in self.checks if hasattr(check, 'check_range')
-        ]
-        turned = [None] + [
-            getattr(check, 'check_range_turned', None)
+        rules = [(self._check_samples, None)] + [
+            (check.check_range, getattr(check, 'check_range_turned', None))
             for check in self.checks
             if hasattr(check, 'check_range')
         ]
-        rotation = rotation_of(shift)
+        rotation, turn = rotation_of(shift), rotation_key(shift)
         alone = None
-        for k, rule in enumerate(rules):
-            key = (entry, rule, round(rotation[5], 9))
+        for k, (rule, turned) in enumerate(rules):
+            key = (entry, rule, turn)
             if key not in candidate.verdicts:
                 if alone is None:
                     pre = candidate.paths[0].joints[0] + rotation
@@ -1176,16 +1176,15 @@ class FetchPlanner:
                             spec, slot, destination, pre, candidate, rotation, entry, None
                         )
                     except TrajectoryError as exc:  # a line breaks a limit at this entry
-                        candidate.verdicts[key[:1] + (rules[0],) + key[2:]] = PlanningError(
-                            str(exc)
-                        )
-                        return Refusal(PlanningError(str(exc))), None
-                passed = turned[k] is not None and any(
+                        error = PlanningError(str(exc))
+                        candidate.verdicts[(entry, self._check_samples, turn)] = error
+                        return Refusal(error), None
+                passed = turned is not None and any(
                     other[:2] == key[:2] and verdict is None
                     for other, verdict in candidate.verdicts.items()
                 )
                 try:
-                    (turned[k] if passed else rule)(alone, 0, len(alone.times) - 1)
+                    (turned if passed else rule)(alone, 0, len(alone.times) - 1)
                     candidate.verdicts[key] = None
                 except PlanningError as exc:
                     candidate.verdicts[key] = exc
@@ -1276,7 +1275,7 @@ class FetchPlanner:
                     continue
                 total = free.duration + candidate.durations[entry]
                 # of equally fast rotations, one whose fixed part was judged already
-                turn = round(rotation_of(shift)[5], 9)
+                turn = rotation_key(shift)
                 judged = any(k[0] == entry and k[2] == turn for k in candidate.verdicts)
                 item = (total, not judged, next(order), candidate, shift, entry, free)
                 heapq.heappush(timed, item)
@@ -1783,15 +1782,16 @@ def ik_rotations(part: PartType) -> np.ndarray:
     return np.arange(0, len(part.tool_rotations), -(-len(part.tool_rotations) // IK_ROTATIONS))
 
 
-def _never(error: PlanningError) -> bool:
-    """A check's refusal that may not hold at another tool rotation (no holds_when_turned)."""
-    return False
-
-
 def rotation_of(shift: np.ndarray) -> np.ndarray:
     """The tool-rotation part of a chain's shift (6,): joint 6's, whole turns aside (0 if none)."""
     turn = math.remainder(float(shift[5]), kinematics.TWO_PI)
     return np.array([0.0, 0.0, 0.0, 0.0, 0.0, turn if abs(turn) > 1e-9 else 0.0])
+
+
+def rotation_key(shift: np.ndarray) -> float:
+    """The tool rotation of a shift as a key of remembered verdicts: in (-pi, pi], rounded."""
+    turn = rotation_of(shift)[5]
+    return round(turn + kinematics.TWO_PI if turn <= -math.pi + 1e-9 else turn, 9)
 
 
 def distinct(q: np.ndarray, kept: list) -> bool:

@@ -26,6 +26,31 @@ def planner():
     return FetchPlanner.from_files(task='shelf_game')
 
 
+@pytest.fixture(scope='module')
+def refusing(planner):
+    """The shelf game's planner with a check refusing every fetch to tray_3."""
+
+    def no_tray_3(trajectory):
+        if trajectory.destination == 'tray_3':
+            raise PlanningError('carried part comes within 9.8 mm of person (test)')
+
+    return FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[no_tray_3])
+
+
+def with_positions(planner, positions, grasp, release):
+    """A planned fetch's trajectory with other positions and its rests at grasp and release."""
+    planned = planner.plan('short_column', slot=0)
+    return dataclasses.replace(
+        planned,
+        times=planner.workcell.sample_period * np.arange(len(positions)),
+        positions=positions,
+        waypoints=tuple(
+            dataclasses.replace(planned.waypoint(name), index=k)
+            for name, k in (('grasp', grasp), ('release', release))
+        ),
+    )
+
+
 def test_every_fetch_takes_at_least_its_floor_and_the_floor_at_least_the_bound(planner):
     start = None
     for destination in ('handover', 'tray_1'):
@@ -47,16 +72,7 @@ def test_the_floor_of_a_time_optimal_single_joint_move_is_its_duration(planner):
     count = len(positions)
     # three legs: the move, then rests at the 'grasp' and the 'release' (the last two samples)
     positions = np.vstack([positions, positions[-1:], positions[-1:]])
-    planned = planner.plan('short_column', slot=0)
-    fetch = dataclasses.replace(
-        planned,
-        times=period * np.arange(len(positions)),
-        positions=positions,
-        waypoints=tuple(
-            dataclasses.replace(planned.waypoint(name), index=k)
-            for name, k in (('grasp', count - 1), ('release', count))
-        ),
-    )
+    fetch = with_positions(planner, positions, count - 1, count)
     travels = leg_travels(fetch)
     assert travels[0] == pytest.approx([0, 0, 0, 0, 0, 1.2])
     assert np.allclose(travels[1:], 0.0)
@@ -67,14 +83,8 @@ def test_the_floor_of_a_time_optimal_single_joint_move_is_its_duration(planner):
     )
 
 
-def test_the_fetch_tables_report_a_refused_fetch_and_go_on(planner, capsys):
+def test_the_fetch_tables_report_a_refused_fetch_and_go_on(refusing, capsys):
     """A check refusing every fetch to tray_3: a row with the reason, the other rows as usual."""
-
-    def no_tray_3(trajectory):
-        if trajectory.destination == 'tray_3':
-            raise PlanningError('carried part comes within 9.8 mm of person (test)')
-
-    refusing = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[no_tray_3])
     print_fetches(refusing)
     print_breakdown(refusing)
     lines = capsys.readouterr().out.splitlines()
@@ -97,16 +107,7 @@ def test_a_joint_that_turns_back_is_bounded_by_its_speed_and_acceleration_only(p
     back = sample_segment(rest_to_rest(away, start, limits, period), period)[0]
     positions = np.vstack([start[None], out, back, back[-1:], back[-1:]])
     count = len(positions)
-    planned = planner.plan('short_column', slot=0)
-    fetch = dataclasses.replace(
-        planned,
-        times=period * np.arange(count),
-        positions=positions,
-        waypoints=tuple(
-            dataclasses.replace(planned.waypoint(name), index=k)
-            for name, k in (('grasp', count - 2), ('release', count - 1))
-        ),
-    )
+    fetch = with_positions(planner, positions, count - 2, count - 1)
     v, a = limits.velocity[5], limits.acceleration[5]
     assert v * v / a < 1.2  # it reaches full speed over the 1.2 rad
     floor = jerk_limited_bound(fetch, limits)
@@ -114,14 +115,8 @@ def test_a_joint_that_turns_back_is_bounded_by_its_speed_and_acceleration_only(p
     assert floor < (len(out) + len(back)) * period
 
 
-def test_the_handover_after_another_fetch_counts_every_slot_and_its_refusals(planner, capsys):
+def test_the_handover_after_another_fetch_counts_every_slot_and_its_refusals(refusing, capsys):
     """From each tray slot's retreat and the handover's: a refused fetch before counts once."""
-
-    def no_tray_3(trajectory):
-        if trajectory.destination == 'tray_3':
-            raise PlanningError('carried part comes within 9.8 mm of person (test)')
-
-    refusing = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[no_tray_3])
     print_handover_chained(refusing)
     [line] = capsys.readouterr().out.splitlines()
     slots = sum(len(spec.slots) for spec in refusing.parts.values())
