@@ -2,9 +2,11 @@
 
 A fetch is named by where the arm starts (``HOME`` or the destination of its previous fetch: a
 fetch ends after its retreat from where it put the part down, not at home), the part type, the
-storage slot it is taken from (an index into the part type's slots, taken in turn) and its
-destination (a tray slot or the handover). Its ``FetchTime`` is the duration (the arm is busy
-until then) and the release time (the part is down and can be taken), seconds after the start.
+storage slot it is taken from (an index into the part type's slots, taken in turn), its
+destination (a tray slot or the handover) and the parts standing on the tray meanwhile
+(``staged``: (tray slot, part type) pairs, obstacles to the arm). Its ``FetchTime`` is the
+duration (the arm is busy until then) and the release time (the part is down and can be
+taken), seconds after the start.
 """
 from __future__ import annotations
 
@@ -50,13 +52,15 @@ class ConstantFetchTimes:
         """One storage slot per part type."""
         return 1
 
-    def fetch(self, place: str, part: str, slot: int, destination: str) -> FetchTime:
+    def fetch(
+        self, place: str, part: str, slot: int, destination: str, staged: tuple = ()
+    ) -> FetchTime:
         """The constant, whatever the fetch."""
         return FetchTime(self.seconds, self.seconds)
 
 
 class PlannerFetchTimes:
-    """The durations the fetch planner computes, cached per (start place, part, slot, destination).
+    """The planner's durations, cached per (start place, part, slot, destination, staged).
 
     ``planner`` is a ``planner.fetch_planner.FetchPlanner`` of the task; its ``plan(part,
     start, slot, destination)`` gives a trajectory with ``duration``, ``release_time`` and
@@ -86,16 +90,19 @@ class PlannerFetchTimes:
         """The number of storage slots of the part type in the workcell."""
         return len(self.planner.parts[part].slots)
 
-    def fetch(self, place: str, part: str, slot: int, destination: str) -> FetchTime:
+    def fetch(
+        self, place: str, part: str, slot: int, destination: str, staged: tuple = ()
+    ) -> FetchTime:
         """The planned fetch's duration and release time (s); planned once per key.
 
-        Raises FetchRefused (with the planner's reason) when the planner finds no motion.
+        staged: the (tray slot, part type) pairs on the tray. Raises FetchRefused (with the
+        planner's reason) when the planner finds no motion.
         """
-        key = (place, part, slot, destination)
+        key = (place, part, slot, destination, tuple(staged))
         if key not in self._cache:
             try:
                 trajectory = self.planner.plan(part, start=self._joints(place), slot=slot,
-                                               destination=destination)
+                                               destination=destination, staged=dict(staged))
             except PlanningError as error:
                 self._cache[key] = FetchRefused(str(error))
             else:

@@ -228,8 +228,9 @@ class Session:
             start = max(now, self.arm.done_at) if moving is not None else now
             origin = moving.destination if moving is not None else self.arm.place
             try:
-                release = start + self.times.fetch(origin, part, self._slot(part),
-                                                   HANDOVER).release
+                release = start + self.times.fetch(
+                    origin, part, self._slot(part), HANDOVER, self._staged()
+                ).release
             except FetchRefused:  # the arm cannot bring it: the person fetches it
                 release = math.inf
             if release + self.timing.take < own:
@@ -285,6 +286,10 @@ class Session:
             self.arm.place = self.arm.destination
             self.arm.free_at = self.arm.done_at
 
+    def _staged(self) -> tuple:
+        """The (tray slot, part type) pairs standing on the tray now."""
+        return tuple((slot, part) for slot, part in self.state.tray if part is not None)
+
     def _start(self):
         """Start the scheduler's next fetch, if any, when the arm is free; True if started."""
         if not self.robot:
@@ -295,7 +300,9 @@ class Session:
                 return False
             slot = self._slot(fetch.part)
             try:
-                took = self.times.fetch(self.arm.place, fetch.part, slot, fetch.destination)
+                took = self.times.fetch(
+                    self.arm.place, fetch.part, slot, fetch.destination, self._staged()
+                )
             except FetchRefused:  # the planner finds no motion: the scheduler's rule 7
                 self.state = scheduler.failed(scheduler.start(self.state, fetch))
                 self.arm.refused += 1

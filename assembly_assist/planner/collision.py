@@ -2,7 +2,8 @@
 
 The arm's shapes are the `<collision>` cylinders and spheres of the URDF, placed by our own
 forward kinematics of its joint tree (the fingers at FINGER_ANGLE); the obstacles are the
-workcell's boxes; the carried part is its bounding box, held by the tool from the 'grasp' to
+workcell's boxes and the parts staged on the tray (a fetch's ``staged``: each part's box as it
+was put down); the carried part is its bounding box, held by the tool from the 'grasp' to
 the 'release' waypoint as it stood in its slot. Every checked pair keeps ``safety.clearance``.
 
 Not every sample is checked. Between two checked samples a and b, no point of a shape moves
@@ -26,10 +27,11 @@ Allowed contacts (not checked, or checked at zero clearance):
 - shapes that no arm joint moves (the base, mounted on the table) against obstacles, and the
   fingers among themselves (fixed here);
 - the carried part against the hand and the fingers holding it;
-- the carried part against its supports, the obstacles within the clearance of it at the grasp
-  (it stands on or in them) from the grasp to the next waypoint (the lift), and those within the
-  clearance of it at the release from the waypoint before the release to the release (a part put
-  down), as MoveIt Task Constructor allows the object and its support surface during the lift;
+- the carried part against its supports, the workcell's obstacles (never a staged part) within
+  the clearance of it at the grasp (it stands on or in them) from the grasp to the next waypoint
+  (the lift), and those within the clearance of it at the release from the waypoint before the
+  release to the release (a part put down), as MoveIt Task Constructor allows the object and
+  its support surface during the lift;
 - the hand and fingers against those supports, from the waypoint before the grasp to the one
   after it (and likewise around the release): they may come closer than the clearance, but
   must not touch.
@@ -377,6 +379,8 @@ class CollisionChecker:
         ]
         self.objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.bodies]
         self.obstacle_objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.obstacles]
+        self.tray = {slot.name: slot for slot in workcell.tray}
+        self._staged = {}  # (tray slot, part type): its obstacle body and FCL object
         self.moving = [i for i, body in enumerate(self.bodies) if body.reach.any()]
         self.turning = {i for i, body in enumerate(self.bodies) if body.reach[-1] > 0.0}
         wanted = {frozenset(pair) for pair in SELF_PAIRS}
@@ -428,7 +432,8 @@ class CollisionChecker:
 
         A pair is (body, other body, other is an obstacle, segments), each segment an inclusive
         sample range within first..last (None: the fetch's end) with the clearance kept on it
-        (the allowed contacts of the module docstring). The carried part and its supports
+        (the allowed contacts of the module docstring). The obstacles: the workcell's, then
+        the fetch's staged parts (`obstacles_with`). The carried part and its supports
         change nothing outside the waypoints before the grasp and after the release (where
         the gripper's exemption ends the whole clearance holds again): a range outside them
         has neither.
@@ -451,25 +456,25 @@ class CollisionChecker:
         reaching, lifted = marks[g], marks[g + 2]  # the waypoints before and after the grasp
         lowering, leaving = marks[r], marks[r + 2]  # and the release
         c = self.clearance
-        pairs = [(i, k, False, [(0, end, c)]) for i, k in self.self_pairs]
+        obstacles, obstacle_objects = self.obstacles_with(trajectory.staged)
         if last <= reaching or first >= leaving:
-            pairs += [
-                (i, len(self.bodies) + k, True, [(0, end, c)])
-                for k in range(len(self.obstacles))
-                for i in self.moving
-            ]
-            return self.bodies + self.obstacles, self.objects + self.obstacle_objects, _cut(
-                pairs, first, last
+            return (
+                self.bodies + obstacles,
+                self.objects + obstacle_objects,
+                _cut(self._free_pairs(len(obstacles), end), first, last),
             )
+        pairs = [(i, k, False, [(0, end, c)]) for i, k in self.self_pairs]
         carried = self._part_body(trajectory, q[grasp])
-        bodies = self.bodies + [carried] + self.obstacles
-        objects = (
-            self.objects + [fcl.CollisionObject(carried.shape.geometry())] + self.obstacle_objects
-        )
+        bodies = self.bodies + [carried] + obstacles
+        objects = self.objects + [fcl.CollisionObject(carried.shape.geometry())] + obstacle_objects
         part, obstacle = len(self.bodies), len(self.bodies) + 1
         held = self._poses(bodies, q[[grasp, release]])
         for k in range(obstacle, len(bodies)):
-            picked, placed = (self._distance(objects, part, k, pose) <= c for pose in held)
+            # only the workcell's own boxes support a part; a staged part never does
+            support = k < obstacle + len(self.obstacles)
+            picked, placed = (
+                support and self._distance(objects, part, k, pose) <= c for pose in held
+            )
             loose, firm = [], []  # part exempt; gripper at zero clearance
             if picked:
                 loose.append((grasp, lifted, None))
@@ -487,6 +492,61 @@ class CollisionChecker:
             if body.link not in HOLDING_LINKS
         ]
         return bodies, objects, _cut(pairs, first, last)
+
+    def check_free(self, trajectory: Trajectory, staged: tuple = ()) -> CheckStats:
+        """Check a motion without a part (the way home) at every sample; raise CollisionError.
+
+        The arm against the workcell's obstacles and the parts staged on the tray (staged:
+        (tray slot, part type) pairs, as FetchTrajectory.staged), and the arm's own pairs.
+        """
+        obstacles, obstacle_objects = self.obstacles_with(staged)
+        end = len(trajectory.times) - 1
+        grid = np.array(sorted(set(range(0, end + 1, STEP)) | {end}))
+        return self._search(
+            self.bodies + obstacles,
+            self.objects + obstacle_objects,
+            self._free_pairs(len(obstacles), end),
+            np.asarray(trajectory.positions, dtype=np.float64),
+            grid,
+            trajectory.times,
+        )
+
+    def obstacles_with(self, staged: tuple) -> tuple:
+        """Obstacle bodies and FCL objects: the workcell's boxes, then the staged parts.
+
+        staged: (tray slot, part type) pairs, each part standing on its tray slot as it is put
+        down (its base at the slot's position, turned to the slot's yaw), as the box that holds
+        it in the base frame (exact at the quarter-turn yaws of the tray's slots).
+        """
+        bodies, objects = list(self.obstacles), list(self.obstacle_objects)
+        for slot, part in staged:
+            if (slot, part) not in self._staged:
+                if slot not in self.tray or part not in self.parts:
+                    raise PlanningError(
+                        f"staged part '{part}' on '{slot}': no such tray slot or part type of "
+                        f'task {self.task}'
+                    )
+                spec, place = self.parts[part], self.tray[slot]
+                turn = np.abs(_turn(np.array([0.0, 0.0, 1.0]), np.array([place.yaw]))[0, :3, :3])
+                centre = _translation(place.position + np.array([0.0, 0.0, spec.size[2] / 2.0]))
+                name = f'{part} staged on {slot}'
+                shape = Shape(name, 'box', tuple(turn @ spec.size), centre)
+                body = _Body(name, shape, None, np.zeros(len(JOINT_NAMES)), 0, centre)
+                self._staged[slot, part] = body, fcl.CollisionObject(body.shape.geometry())
+            body, found = self._staged[slot, part]
+            bodies.append(body)
+            objects.append(found)
+        return bodies, objects
+
+    def _free_pairs(self, obstacles: int, end: int) -> list:
+        """Pairs of a motion without a part: the arm's own, and moving bodies to obstacles."""
+        c = self.clearance
+        pairs = [(i, k, False, [(0, end, c)]) for i, k in self.self_pairs]
+        return pairs + [
+            (i, len(self.bodies) + k, True, [(0, end, c)])
+            for k in range(obstacles)
+            for i in self.moving
+        ]
 
     def check(
         self, trajectory: Trajectory, first: int = 0, last: int | None = None, turned=False

@@ -168,6 +168,8 @@ class FetchTrajectory(Trajectory):
     fingers: positions (rad) of FINGER_NAMES at every sample (N, 3): open until the grasp,
     closing during the grasp dwell, closed while carried, opening during the release dwell.
     release_time: time (s from the start) when the hand is at rest at the release.
+    staged: the parts standing on the tray when it was planned, ((tray slot, part type), ...)
+    in the tray's order: obstacles to its collision check.
     """
 
     task: str = ''
@@ -177,6 +179,7 @@ class FetchTrajectory(Trajectory):
     release_time: float = 0.0
     fingers: np.ndarray | None = None
     finger_names: tuple = FINGER_NAMES
+    staged: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -204,7 +207,7 @@ class Candidate:
     low: np.ndarray
     high: np.ndarray
     samples: dict = field(default_factory=dict)  # sampled fixed part per entry speed, on use
-    verdicts: dict = field(default_factory=dict)  # fixed part's per (entry, rule, tool rotation)
+    verdicts: dict = field(default_factory=dict)  # per (entry, rule, tool rotation, staged)
 
 
 class GraspSide(NamedTuple):
@@ -1022,15 +1025,21 @@ class FetchPlanner:
     # -- planning -------------------------------------------------------------------------
 
     def plan(
-        self, part: str, start=None, slot: int | None = None, destination: str = HANDOVER
+        self,
+        part: str,
+        start=None,
+        slot: int | None = None,
+        destination: str = HANDOVER,
+        staged=None,
     ) -> FetchTrajectory:
         """Validated trajectory fetching one part of this type, from start joints (None: home).
 
         slot: index into the part's slots; None takes the next one in turn and advances it.
-        destination: 'handover' or a tray slot name. The trajectory ends at rest at the
-        retreat. Raises PlanningError, and returns nothing, when the fetch cannot be planned
-        or a check refuses it (after the candidates of the next carry waypoint, and once more
-        with the lift raised by safety.via_raise).
+        destination: 'handover' or a tray slot name. staged: the parts standing on the tray,
+        {tray slot: part type} (None: none), obstacles to the collision check. The trajectory
+        ends at rest at the retreat. Raises PlanningError, and returns nothing, when the fetch
+        cannot be planned or a check refuses it (after the candidates of the next carry
+        waypoint, and once more with the lift raised by safety.via_raise).
         """
         spec = self._part_type(part)
         begin = self._start_state(start)
@@ -1039,11 +1048,12 @@ class FetchPlanner:
             raise PlanningError(
                 f"unknown destination '{destination}' (valid: {', '.join(self.destinations)})"
             )
+        placed = self._staged(staged, destination)
         trajectory = None
         for raise_by, skip in ((0.0, 0), (0.0, 1), (self.workcell.safety.via_raise, 0)):
             try:
                 found = self._checked(
-                    spec, spec.slots[index], destination, begin, raise_by, skip
+                    spec, spec.slots[index], destination, begin, raise_by, skip, placed
                 )
             except PlanningError as exc:
                 if trajectory is None:
@@ -1069,6 +1079,7 @@ class FetchPlanner:
         begin: np.ndarray,
         raise_by: float,
         skip: int = 0,
+        staged: tuple = (),
     ):
         """The fastest validated fetch every check accepts, or the first check's Refusal.
 
@@ -1092,22 +1103,23 @@ class FetchPlanner:
                 """The fetch as planned, not slowed: to name a remembered refusal's time."""
                 head = sample_segment(free, self.workcell.sample_period)
                 return self._assemble(
-                    spec, slot, destination, begin, candidate, shift, entry, head
+                    spec, slot, destination, begin, candidate, shift, entry, head, staged
                 )
 
             invalid, refusal = self._fixed_refusal(
-                spec, slot, destination, candidate, entry, shift, planned
+                spec, slot, destination, candidate, entry, shift, planned, staged
             )
             trajectory = None
             if invalid is None and refusal is None:
                 try:
                     head, used = self._free_samples(begin, candidate, shift, entry, free)
                     trajectory = self._assemble(
-                        spec, slot, destination, begin, candidate, shift, used, head
+                        spec, slot, destination, begin, candidate, shift, used, head, staged
                     )
                     if used != entry:  # slowed, it arrives at rest: another fixed part
                         invalid, refusal = self._fixed_refusal(
-                            spec, slot, destination, candidate, used, shift, lambda t=trajectory: t
+                            spec, slot, destination, candidate, used, shift,
+                            lambda t=trajectory: t, staged,
                         )
                     if invalid is None and refusal is None:
                         self._check_structure(trajectory)
@@ -1146,18 +1158,19 @@ class FetchPlanner:
         entry: float,
         shift: np.ndarray,
         fetch: Callable,
+        staged: tuple = (),
     ) -> tuple:
         """(validation's, a range check's) Refusal of a candidate's fixed part, None if none.
 
         Validation's rules by forward kinematics (`_check_samples`), then each check's
         check_range, judged once per candidate, entry speed and tool rotation (the rotation
-        part of shift) on the fixed part alone (a trajectory from the pre-grasp, without the
-        shift's whole turns: those rules judge by positions, the same after whole turns) and
-        remembered, a refusal too. A check with check_range_turned that passed the chain at
-        another rotation judges it there (the pairs the turn changes: the hand and fingers).
-        A line of the fixed part that cannot be sampled within the joint limits is
-        validation's refusal. fetch() gives the fetch itself, on which a refusal is found
-        again when reported, to name its time there.
+        part of shift), and the checks' once per staged parts too, on the fixed part alone (a
+        trajectory from the pre-grasp, without the shift's whole turns: those rules judge by
+        positions, the same after whole turns) and remembered, a refusal too. A check with
+        check_range_turned that passed the chain at another rotation judges it there (the
+        pairs the turn changes: the hand and fingers). A line of the fixed part that cannot
+        be sampled within the joint limits is validation's refusal. fetch() gives the fetch
+        itself, on which a refusal is found again when reported, to name its time there.
         """
         rules = [(self._check_samples, None)] + [
             (check.check_range, getattr(check, 'check_range_turned', None))
@@ -1167,20 +1180,20 @@ class FetchPlanner:
         rotation, turn = rotation_of(shift), rotation_key(shift)
         alone = None
         for k, (rule, turned) in enumerate(rules):
-            key = (entry, rule, turn)
+            key = (entry, rule, turn, staged if k else ())
             if key not in candidate.verdicts:
                 if alone is None:
                     pre = candidate.paths[0].joints[0] + rotation
                     try:
                         alone = self._assemble(
-                            spec, slot, destination, pre, candidate, rotation, entry, None
+                            spec, slot, destination, pre, candidate, rotation, entry, None, staged
                         )
                     except TrajectoryError as exc:  # a line breaks a limit at this entry
                         error = PlanningError(str(exc))
-                        candidate.verdicts[(entry, self._check_samples, turn)] = error
+                        candidate.verdicts[(entry, self._check_samples, turn, ())] = error
                         return Refusal(error), None
                 passed = turned is not None and any(
-                    other[:2] == key[:2] and verdict is None
+                    (other[:2], other[3]) == (key[:2], key[3]) and verdict is None
                     for other, verdict in candidate.verdicts.items()
                 )
                 try:
@@ -1379,12 +1392,14 @@ class FetchPlanner:
         shift: np.ndarray,
         entry: float,
         head,
+        staged: tuple = (),
     ) -> FetchTrajectory:
         """One trajectory: begin, the free segment's samples head, the fixed part at entry.
 
         The fixed part moved by shift (whole turns, and joint 6 by a tool rotation, which
         turns the waypoints' poses with it). head None: the fixed part alone, from begin at
-        the pre-grasp (at rest: for the rules judged by positions only).
+        the pre-grasp (at rest: for the rules judged by positions only). staged: as
+        FetchTrajectory's.
         """
         period = self.workcell.sample_period
         fixed = self._fixed_samples(candidate, entry)
@@ -1436,15 +1451,19 @@ class FetchPlanner:
             destination=destination,
             release_time=release_time,
             fingers=finger_positions(times, float(times[marks['grasp']]), release_time, gripper),
+            staged=staged,
         )
 
-    def plan_home(self, start) -> Trajectory:
+    def plan_home(self, start, staged=None) -> Trajectory:
         """Validated rest-to-rest trajectory from start to home (the turn of home nearest it).
 
         For the node to call when its queue has been empty for a while; slowed like the free
-        segments when the start is near the person.
+        segments when the start is near the person. A check with a method
+        check_free(trajectory, staged) judges it (the collision check, against the staged
+        parts too: {tray slot: part type}, None: none); a refusal raises its PlanningError.
         """
         begin = self._start_state(start)
+        placed = self._staged(staged, HANDOVER)
         home = kinematics.shift_turns(self.workcell.home, begin, self.arm.lower, self.arm.upper)
         period = self.workcell.sample_period
         for k in range(SLOWDOWNS):
@@ -1482,6 +1501,9 @@ class FetchPlanner:
             check_limits(trajectory, self.limits)
         except TrajectoryError as exc:
             raise PlanningError(f'invalid trajectory home: {exc}') from None
+        for check in self.checks:
+            if hasattr(check, 'check_free'):
+                check.check_free(trajectory, placed)
         return trajectory
 
     # -- validation -----------------------------------------------------------------------
@@ -1641,6 +1663,36 @@ class FetchPlanner:
                 f"unknown part '{part}' for task {self.task} (known: {', '.join(self.parts)})"
             )
         return self.parts[part]
+
+    def _staged(self, staged, destination: str) -> tuple:
+        """The parts on the tray as FetchTrajectory.staged, or PlanningError.
+
+        staged: {tray slot: part type} (or such pairs; None: none); a slot mapped to None or
+        '' is empty. The destination must be free.
+        """
+        if staged is None:
+            return ()
+        try:
+            standing = {slot: part for slot, part in dict(staged).items() if part}
+        except (TypeError, ValueError):
+            raise PlanningError(
+                f'staged parts are not {{tray slot: part type}}: {staged!r}'
+            ) from None
+        order = [slot.name for slot in self.workcell.tray]
+        for slot, part in standing.items():
+            if slot not in order:
+                raise PlanningError(
+                    f"staged part on unknown tray slot '{slot}' (tray: {', '.join(order)})"
+                )
+            try:
+                self._part_type(part)
+            except PlanningError as exc:
+                raise PlanningError(f"staged part on '{slot}': {exc}") from None
+        if destination in standing:
+            raise PlanningError(
+                f"tray slot '{destination}' is taken: {standing[destination]} stands there"
+            )
+        return tuple((slot, standing[slot]) for slot in order if slot in standing)
 
     def _start_state(self, start) -> np.ndarray:
         """Start joints as float64 (None: home); PlanningError unless 6 finite in-limit values."""

@@ -403,11 +403,14 @@ class FetchPlannerNode(Node):
     def start(self, fetch) -> None:
         """Plan a fetch and publish it; a PlanningError is reported on the status topic.
 
-        Only the planner's own error is caught: anything else is a bug and prints its traceback.
+        The parts on the tray are obstacles to it. Only the planner's own error is caught:
+        anything else is a bug and prints its traceback.
         """
         begin = start_joints(self.last_end, self.joint_state, self.tolerance)
         try:
-            trajectory = self.planner.plan(fetch.part, begin, destination=fetch.destination)
+            trajectory = self.planner.plan(
+                fetch.part, begin, destination=fetch.destination, staged=dict(self.state.tray)
+            )
         except PlanningError as exc:
             self.get_logger().error(f'fetch of {fetch.part!r} failed: {exc}')
             self.state = scheduler.failed(scheduler.start(self.state, fetch))
@@ -437,7 +440,7 @@ class FetchPlannerNode(Node):
         """Send the arm home from where it is (after home_after s with nothing to fetch)."""
         begin = start_joints(self.last_end, self.joint_state, self.tolerance)
         try:
-            trajectory = self.planner.plan_home(begin)
+            trajectory = self.planner.plan_home(begin, dict(self.state.tray))
         except PlanningError as exc:
             self.get_logger().error(f'cannot go home: {exc}', throttle_duration_sec=30.0)
             self.idle_since = self.now()

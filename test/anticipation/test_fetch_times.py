@@ -32,8 +32,9 @@ class FakePlanner:
                                                                  SimpleNamespace(name='tray_2')))
         self.calls = []
 
-    def plan(self, part, start=None, slot=None, destination=HANDOVER):
+    def plan(self, part, start=None, slot=None, destination=HANDOVER, staged=None):
         self.calls.append((part, None if start is None else float(start[0]), slot, destination))
+        self.staged = staged
         begin = 0.0 if start is None else float(start[0])
         end = np.full(6, self.END[destination])
         duration = 10.0 + begin + slot + self.END[destination]
@@ -77,13 +78,25 @@ def test_constant_times():
         ConstantFetchTimes(1.0, -1)
 
 
+def test_planner_times_are_planned_with_the_staged_parts_and_cached_per_tray():
+    planner = FakePlanner()
+    times = PlannerFetchTimes(planner, ('a', 'b'))
+    first = times.fetch('home', 'a', 0, 'tray_2', (('tray_1', 'b'),))
+    assert planner.staged == {'tray_1': 'b'}
+    assert times.fetch('home', 'a', 0, 'tray_2', (('tray_1', 'b'),)) == first
+    assert len(planner.calls) == 1
+    times.fetch('home', 'a', 0, 'tray_2')
+    assert planner.staged == {}
+    assert len(planner.calls) == 2
+
+
 def test_a_fetch_the_planner_refuses_is_refused_and_remembered():
     class Refusing(FakePlanner):
-        def plan(self, part, start=None, slot=None, destination=HANDOVER):
+        def plan(self, part, start=None, slot=None, destination=HANDOVER, staged=None):
             if part == 'b' and destination == HANDOVER:
                 self.calls.append(part)
                 raise PlanningError('collision: carried b touches table')
-            return super().plan(part, start, slot, destination)
+            return super().plan(part, start, slot, destination, staged)
 
     planner = Refusing()
     times = PlannerFetchTimes(planner, ('a', 'b'))

@@ -207,13 +207,15 @@ class RecordingTimes(ConstantFetchTimes):
     def __init__(self, seconds):
         super().__init__(seconds, 3)
         self.calls = []
+        self.staged = []
 
     def storage_slots(self, part):
         return 2
 
-    def fetch(self, place, part, slot, destination):
+    def fetch(self, place, part, slot, destination, staged=()):
         self.calls.append((place, part, slot, destination))
-        return super().fetch(place, part, slot, destination)
+        self.staged.append(staged)
+        return super().fetch(place, part, slot, destination, staged)
 
 
 def test_each_fetch_starts_where_the_previous_one_ended_and_storage_slots_go_in_turn():
@@ -223,3 +225,13 @@ def test_each_fetch_starts_where_the_previous_one_ended_and_storage_slots_go_in_
             random.Random(0)).run()
     assert times.calls == [('home', 'a', 0, 'tray_1'), ('tray_1', 'a', 1, 'tray_1'),
                            ('tray_1', 'a', 0, 'tray_1')]
+
+
+def test_a_fetch_is_timed_with_the_parts_standing_on_the_tray():
+    times = RecordingTimes(0.0)
+    performance = performance_of('fa fb fc p1 p2'.split(), TASK, {})
+    Session(TASK, performance, OraclePredictor(performance), times, TIMING, 1,
+            random.Random(0)).run()
+    assert [call[1:] for call in times.calls] == [('a', 0, 'tray_1'), ('b', 0, 'tray_2'),
+                                                   ('c', 0, 'tray_3')]
+    assert times.staged == [(), (('tray_1', 'a'),), (('tray_1', 'a'), ('tray_2', 'b'))]

@@ -466,3 +466,80 @@ def test_a_refusal_holds_at_every_tool_rotation_unless_the_hand_or_a_finger_is_i
     assert not checker.holds_when_turned(CollisionError(finger, 'table', 1.0, 0.0, 0.01))
     assert not checker.holds_when_turned(CollisionError('j2n6s300_link_base', finger, 1, 0, 0.01))
     assert not checker.holds_when_turned(PlanningError('some other check'))
+
+
+# --- parts staged on the tray, and the way home ---------------------------------------------
+
+
+@pytest.fixture(scope='module')
+def tight_planner(shelf_planner):
+    """The shelf game with a tray slot 'tray_next' 5 mm beside tray_2's shelf (< clearance)."""
+    cell = shelf_planner.workcell
+    beside = next(s for s in cell.tray if s.name == 'tray_2')
+    width = shelf_planner.parts['shelf'].size[0]  # across the board, along y at yaw 90
+    extra = dataclasses.replace(
+        beside, name='tray_next', position=beside.position + [0.0, width + 0.005, 0.0]
+    )
+    cell = dataclasses.replace(cell, tray=(*cell.tray, extra))
+    checker = CollisionChecker(shelf_planner.arm, cell, 'shelf_game')
+    return FetchPlanner(cell, shelf_planner.arm, 'shelf_game', (checker,))
+
+
+def test_a_staged_part_is_a_box_on_its_tray_slot_and_checked_like_any_obstacle(shelf_planner):
+    fetch = shelf_planner.plan('short_column', slot=0, destination='tray_2')
+    checker = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
+    staged = dataclasses.replace(fetch, staged=(('tray_1', 'shelf'), ('tray_3', 'long_column')))
+    bodies, _, pairs = checker.scene(staged)
+    labels = [b.label for b in bodies]
+    tray = {s.name: s for s in shelf_planner.workcell.tray}
+    for slot, part in staged.staged:
+        body = bodies[labels.index(f'{part} staged on {slot}')]
+        size = shelf_planner.parts[part].size  # x along the slot's yaw (90 degrees: base y)
+        assert body.link is None
+        assert np.allclose(body.offset[:3, 3], tray[slot].position + [0.0, 0.0, size[2] / 2])
+        assert np.allclose(body.shape.dimensions, [size[1], size[0], size[2]])
+    by_label = {(bodies[a].label, bodies[b].label): seg for a, b, _, seg in pairs}
+    grasp, release = fetch.waypoint('grasp').index, fetch.waypoint('release').index
+    assert by_label[('carried short_column', 'shelf staged on tray_1')] == [
+        (grasp, release, checker.clearance)
+    ]
+    gap, earliest = reference(checker, staged)
+    if gap <= 0.0:
+        with pytest.raises(CollisionError) as caught:
+            checker(staged)
+        assert caught.value.time == pytest.approx(earliest)
+    else:
+        assert checker(staged) is None
+    assert checker(fetch) is None  # the same motion with the tray empty
+
+
+def test_a_staged_part_beside_the_release_is_never_its_support(tight_planner):
+    fetch = tight_planner.plan('shelf', slot=0, destination='tray_2')  # the tray empty
+    checker = tight_planner.checks[0]
+    staged = dataclasses.replace(fetch, staged=(('tray_next', 'shelf'),))
+    gap, earliest = reference(checker, staged, labels={'shelf staged on tray_next'})
+    assert gap <= 0.0  # 5 mm from the shelf put down: within the clearance
+    with pytest.raises(CollisionError, match='staged on tray_next') as caught:
+        checker(staged)
+    assert caught.value.time == pytest.approx(earliest)
+    with pytest.raises(PlanningError, match="'tray_9'"):
+        checker(dataclasses.replace(fetch, staged=(('tray_9', 'shelf'),)))
+
+
+def test_the_way_home_is_checked_against_obstacles_and_staged_parts(shelf_planner):
+    start = shelf_planner.plan('shelf', slot=0, destination='tray_2').positions[-1]
+    home = shelf_planner.plan_home(start)
+    checker = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
+    assert checker.check_free(home).samples < len(home.times)
+    middle = len(home.times) // 2
+    tool = kinematics.forward(shelf_planner.arm, home.positions[middle])[:3, 3]
+    block = Obstacle('block', tool, np.array([0.05, 0.05, 0.05]))
+    blocked = CollisionChecker(
+        shelf_planner.arm, with_obstacles(shelf_planner.workcell, [block]), 'shelf_game'
+    )
+    with pytest.raises(CollisionError, match='block') as caught:
+        blocked.check_free(home)
+    assert caught.value.time <= home.times[middle]
+    planner = FetchPlanner(shelf_planner.workcell, shelf_planner.arm, 'shelf_game', (blocked,))
+    with pytest.raises(CollisionError, match='block'):
+        planner.plan_home(start)

@@ -14,7 +14,7 @@ from assembly_assist.cli import plan as plan_cli
 from assembly_assist.interfaces import HANDOVER
 from assembly_assist.io.resources import bundled_path
 from assembly_assist.planner import fetch_planner, kinematics
-from assembly_assist.planner.collision import CollisionError
+from assembly_assist.planner.collision import CollisionChecker, CollisionError
 from assembly_assist.planner.fetch_planner import (
     CARTESIAN_WAYPOINTS,
     CHECKED_TRIES,
@@ -859,3 +859,45 @@ def test_a_remembered_refusal_of_a_line_beyond_a_limit_stays_a_planning_error():
     error = fetch_planner.Refusal(PlanningError('remembered'), again).error()
     assert isinstance(error, PlanningError)
     assert 'cannot be timed' in str(error)
+
+
+def test_a_fetch_keeps_clear_of_the_parts_on_the_tray_and_remembers_them_apart(planner):
+    """A staged part in the way refuses the fetch; the same fetch with the tray empty passes."""
+    cell = planner.workcell
+    beside = next(s for s in cell.tray if s.name == 'tray_2')
+    extra = dataclasses.replace(
+        beside, name='tray_next', position=beside.position + [0.0, 0.155, 0.0]
+    )  # 5 mm beside the 0.15 m wide shelf put down on tray_2
+    cell = dataclasses.replace(cell, tray=(*cell.tray, extra))
+    tight = FetchPlanner(
+        cell, planner.arm, 'shelf_game', (CollisionChecker(planner.arm, cell, 'shelf_game'),)
+    )
+    with pytest.raises(CollisionError, match='shelf staged on tray_next'):
+        tight.plan('shelf', slot=0, destination='tray_2', staged={'tray_next': 'shelf'})
+    empty = tight.plan('shelf', slot=0, destination='tray_2')
+    assert empty.staged == ()
+    kept = tight.plan('shelf', slot=0, destination='tray_2', staged={'tray_next': None})
+    assert np.array_equal(kept.positions, empty.positions)
+    with pytest.raises(CollisionError, match='shelf staged on tray_next'):
+        tight.plan('shelf', slot=0, destination='tray_2', staged=[('tray_next', 'shelf')])
+    far = tight.plan('shelf', slot=0, destination='tray_1', staged={'tray_3': 'short_column'})
+    assert far.staged == (('tray_3', 'short_column'),)
+
+
+@pytest.mark.parametrize(
+    'staged, message',
+    [
+        ({'tray_9': 'shelf'}, "unknown tray slot 'tray_9'"),
+        ({'tray_1': 'anvil'}, "unknown part 'anvil'"),
+        ({'tray_2': 'shelf'}, "tray slot 'tray_2' is taken: shelf"),
+        ('tray_1', 'not {tray slot: part type}'),
+        (3, 'not {tray slot: part type}'),
+    ],
+)
+def test_bad_staged_parts_are_refused(fresh, staged, message):
+    with pytest.raises(PlanningError, match=message):
+        fresh.plan('shelf', destination='tray_2', staged=staged)
+    assert fresh.next_slot['shelf'] == 0
+    if 'taken' not in message:  # the way home has no destination
+        with pytest.raises(PlanningError, match=message):
+            fresh.plan_home(None, staged)

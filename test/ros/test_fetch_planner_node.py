@@ -4,6 +4,7 @@ The domain id (the test base plus 0..9) depends on the process id, so that two r
 module at the same time (e.g. a full test run and a single-module run) do not hear each other.
 """
 
+import dataclasses
 import os
 
 from ros_helpers import module_domain  # noqa: I001
@@ -436,7 +437,8 @@ class StubPlanner:
         self.workcell = load_workcell()
         self.parts = self.workcell.tasks[self.task]
 
-    def plan(self, part, start=None, slot=None, destination='handover'):
+    def plan(self, part, start=None, slot=None, destination='handover', staged=None):
+        self.staged = staged
         raise self.error
 
 
@@ -482,6 +484,15 @@ def test_a_planning_error_is_a_failed_status_and_the_node_goes_on(stub_node):
     ]
     assert node.published[-1][2]['reason'] == 'no way'
     assert node.active is None and node.state.requests == () and node.state.moving is None
+
+
+def test_a_fetch_is_planned_with_the_parts_on_the_tray(stub_node):
+    node = stub_node(PlanningError('no way'))
+    tray = (('tray_1', 'long_column'), ('tray_2', None), ('tray_3', 'shelf'))
+    node.state = dataclasses.replace(node.state, tray=tray)
+    node.on_request(String(data='shelf'))
+    node.tick()
+    assert node.planner.staged == dict(tray)
 
 
 def test_a_bug_in_planning_is_not_caught(stub_node):
