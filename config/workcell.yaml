@@ -81,10 +81,19 @@ tray:                         # staging tray: parts placed ahead of need, within
                                 # behind, lengthened until the part is outside the person's zone
   retreat: [-0.12, -0.12, 0.10]  # retreat waypoint = release + retreat: out of the person's zone,
                                 # towards the storage, as at the handover
+  # The parts on the tray are obstacles to every fetch. The slots are 0.20 m apart so that a
+  # board put down between two others keeps the clearance with its open fingertips (21 mm past
+  # the board's edge): with every other slot holding one part type, 9 of 150 fetches are
+  # refused, against 36 at 0.16 m and 37 at 0.18 m (with the nearest slot at y = 0.00, a long
+  # board's fetch to it after the handover is refused too). The scheduler fills the slots in
+  # this order, so the farthest from the storage comes first: a carry to a farther slot passes
+  # over the nearer ones, and a 0.30 m column standing on the nearest refused the fetches to
+  # the others (near first, two-stage saved 0.3 % on the shelf game in the simulation, and
+  # 2.2 % far first; the bookcase 3.1 % and 2.4 %).
   slots:
-    - {name: tray_1, position: [0.47, 0.02, 0.02], yaw_deg: 90}
-    - {name: tray_2, position: [0.47, 0.18, 0.02], yaw_deg: 90}
-    - {name: tray_3, position: [0.47, 0.34, 0.02], yaw_deg: 90}
+    - {name: tray_1, position: [0.47, 0.42, 0.02], yaw_deg: 90}
+    - {name: tray_2, position: [0.47, 0.22, 0.02], yaw_deg: 90}
+    - {name: tray_3, position: [0.47, 0.02, 0.02], yaw_deg: 90}
 
 safety:
   person_zone:                # inside this radius of the handover or a tray slot the tool and the
@@ -101,7 +110,7 @@ safety:
                               # only in the cell of these tasks (the column rack of the shelf game)
     - {name: table, centre: [0.30, -0.10, -0.02], size: [1.10, 1.30, 0.04]}
     - {name: storage_rack, centre: [0.10, -0.50, 0.03], size: [0.40, 0.10, 0.06], tasks: [shelf_game]}
-    - {name: tray, centre: [0.47, 0.18, 0.01], size: [0.30, 0.50, 0.02]}
+    - {name: tray, centre: [0.47, 0.22, 0.01], size: [0.30, 0.56, 0.02]}
     - {name: person, centre: [1.05, 0.00, 0.30], size: [0.40, 1.00, 1.60]}
 
 default_task: shelf_game

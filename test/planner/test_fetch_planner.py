@@ -302,12 +302,13 @@ def test_carry_estimate_counts_joint_1_turning_past_the_release_and_back(planner
 
 
 def test_a_tray_fetch_also_tries_the_quickest_carry_waypoint_not_only_the_nearest(monkeypatch):
-    quickest = FetchPlanner.from_files().plan('long_column', slot=0, destination='tray_3')
+    far = max(load_workcell().tray, key=lambda slot: slot.position[1]).name  # from the rack
+    quickest = FetchPlanner.from_files().plan('long_column', slot=0, destination=far)
     monkeypatch.setattr(fetch_planner, 'PLACE_LINES', 2)
     monkeypatch.setattr(fetch_planner, 'NEAREST', 2)  # the nearest two, as before
     monkeypatch.setattr(fetch_planner, 'carry_estimate', lambda *args: 0.0)  # nearest order
-    nearest = FetchPlanner.from_files().plan('long_column', slot=0, destination='tray_3')
-    # the nearest clear points lie beyond tray_3 as seen from the rack: joint 1 turns past
+    nearest = FetchPlanner.from_files().plan('long_column', slot=0, destination=far)
+    # the nearest clear points lie beyond the far slot as seen from the rack: joint 1 turns past
     assert quickest.release_time < nearest.release_time - 1.0
 
 
