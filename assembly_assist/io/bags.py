@@ -384,7 +384,10 @@ def _read_mcap(path):
         raise BagError(f'{path}: cannot read ({error.strerror})') from None
     records, end = [], 0
     with stream:
-        if stream.read(len(MCAP0_MAGIC)) != MCAP0_MAGIC:
+        head = stream.read(len(MCAP0_MAGIC))
+        if head != MCAP0_MAGIC:
+            if _cut_in_magic(head):
+                return records, end
             raise BagError(f'{path}: not an MCAP file')
         stream.seek(0)
         try:
@@ -502,9 +505,19 @@ def _finished(path):
     except OSError as error:
         raise BagError(f'{path}: cannot read ({error.strerror})') from None
     if head != MCAP0_MAGIC:
+        if _cut_in_magic(head):
+            return False
         raise BagError(f'{path}: not an MCAP file')
     return (size >= 2 * len(MCAP0_MAGIC) + FOOTER_SIZE and tail.startswith(_TAIL)
             and tail.endswith(MCAP0_MAGIC))
+
+
+def _cut_in_magic(head):
+    """Whether a file's whole content ``head`` is the MCAP magic cut short (empty included).
+
+    A recorder killed as it created the file leaves one: it holds no record.
+    """
+    return len(head) < len(MCAP0_MAGIC) and MCAP0_MAGIC.startswith(head)
 
 
 def _file_stats(name, records):

@@ -441,14 +441,15 @@ def test_the_bag_of_a_running_recorder_is_not_recovered(tmp_path):
 
 
 def test_a_bag_cut_within_its_first_message_recovers_empty_and_valid(tmp_path):
-    """Killed while writing its first message (the random kills above can land there), a bag
-    recovers with no message, and both readers accept it; cut later, with the whole messages."""
+    """Killed while creating its file or writing its first message (the random kills above can
+    land there), a bag recovers with no message, and both readers accept it; cut later, with the
+    whole messages."""
     kill_recorder(tmp_path / 'whole', 'idle', 3)  # idle after its last message
     [bag] = (tmp_path / 'whole').iterdir()
     [mcap] = bag.glob('*.mcap')
     data = mcap.read_bytes()
     counts = set()
-    for cut in range(8, len(data), 40):
+    for cut in [*range(8), *range(8, len(data), 40)]:  # within the 8-byte magic too
         directory = tmp_path / f'cut_{cut}'
         copy = directory / bag.name
         copy.mkdir(parents=True)
