@@ -1162,15 +1162,17 @@ class FetchPlanner:
     ) -> tuple:
         """(validation's, a range check's) Refusal of a candidate's fixed part, None if none.
 
-        Validation's rules by forward kinematics (`_check_samples`), then each check's
-        check_range, judged once per candidate, entry speed and tool rotation (the rotation
-        part of shift), and the checks' once per staged parts too, on the fixed part alone (a
-        trajectory from the pre-grasp, without the shift's whole turns: those rules judge by
-        positions, the same after whole turns) and remembered, a refusal too. A check with
-        check_range_turned that passed the chain at another rotation judges it there (the
-        pairs the turn changes: the hand and fingers). A line of the fixed part that cannot
-        be sampled within the joint limits is validation's refusal. fetch() gives the fetch
-        itself, on which a refusal is found again when reported, to name its time there.
+        Validation's rules by forward kinematics (`_check_samples`), judged once per candidate
+        and entry speed (they judge the tool's positions and axis and the part's corners, the
+        same at every tool rotation), then each check's check_range, once per candidate, entry
+        speed, tool rotation (the rotation part of shift) and staged parts; both on the fixed
+        part alone (a trajectory from the pre-grasp, without the shift's whole turns: those
+        rules judge by positions, the same after whole turns) and remembered, a refusal too. A
+        check with check_range_turned that passed the chain at another rotation judges it
+        there (the pairs the turn changes: the hand and fingers). A line of the fixed part
+        that cannot be sampled within the joint limits is validation's refusal. fetch() gives
+        the fetch itself, on which a refusal is found again when reported, to name its time
+        there.
         """
         rules = [(self._check_samples, None)] + [
             (check.check_range, getattr(check, 'check_range_turned', None))
@@ -1180,7 +1182,8 @@ class FetchPlanner:
         rotation, turn = rotation_of(shift), rotation_key(shift)
         alone = None
         for k, (rule, turned) in enumerate(rules):
-            key = (entry, rule, turn, staged if k else ())
+            # validation's verdict holds at every tool rotation (a turn of joint 6)
+            key = (entry, rule, turn, staged) if k else (entry, rule, None, ())
             if key not in candidate.verdicts:
                 if alone is None:
                     pre = candidate.paths[0].joints[0] + rotation
@@ -1190,7 +1193,7 @@ class FetchPlanner:
                         )
                     except TrajectoryError as exc:  # a line breaks a limit at this entry
                         error = PlanningError(str(exc))
-                        candidate.verdicts[(entry, self._check_samples, turn, ())] = error
+                        candidate.verdicts[(entry, self._check_samples, None, ())] = error
                         return Refusal(error), None
                 passed = turned is not None and any(
                     (other[:2], other[3]) == (key[:2], key[3]) and verdict is None

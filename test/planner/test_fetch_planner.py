@@ -820,6 +820,30 @@ def test_another_tool_rotation_of_a_checked_chain_checks_only_the_hand_again(pla
     checker(turned)  # the whole check agrees
 
 
+def test_validation_judges_a_chain_once_for_every_tool_rotation(planner, fresh):
+    """Validation's verdict on a fixed part holds at every rotation (joint 6 turned): a chain
+    collision-checked at several rotations is validated once per entry speed."""
+    spec = planner.parts['long_column']
+    planner.cache.clear()
+    planner.grasps.pop((planner.task, 'long_column', spec.slots[0].name))
+    for degrees in (0, 60, 120, 180):
+        start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, degrees])
+        planner.validate(planner.plan('long_column', start, slot=0))
+    validation = planner._check_samples
+    lines = planner.served_lines(planner.task, spec, spec.slots[0], HANDOVER)
+    several = 0
+    for candidate in (c for line in lines for c in line.timed):
+        for entry in candidate.durations:
+            keys = [k for k in candidate.verdicts if k[0] == entry]
+            checked = {k[2] for k in keys if k[1] != validation}
+            validated = [k[2:] for k in keys if k[1] == validation]
+            assert validated in ([], [(None, ())])
+            if len(checked) > 1:
+                several += 1
+                assert validated == [(None, ())]
+    assert several  # some chain was checked at more than one rotation
+
+
 def test_a_chain_refused_at_one_tool_rotation_is_still_tried_at_the_others(planner):
     """A check that refuses some hand orientations (as a finger collision would) leaves the
     chain's other rotations: each start gets a fetch, as fast as without the check."""
