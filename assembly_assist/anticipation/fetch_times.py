@@ -63,11 +63,12 @@ class PlannerFetchTimes:
     """The planner's durations, cached per (start place, part, slot, destination, staged).
 
     ``planner`` is a ``planner.fetch_planner.FetchPlanner`` of the task; its ``plan(part,
-    start, slot, destination)`` gives a trajectory with ``duration``, ``release_time`` and
-    ``positions`` (the last row: the joints where the fetch ends, after the retreat). The arm's
-    joints at a place other than home are those a fetch of the task's first part type from its
-    first slot, planned from home, ends with there: one joint state per place, so that the
-    cache stays small (places x slots x destinations plans in all).
+    start, slot, destination, staged)`` gives a trajectory with ``duration``, ``release_time``
+    and ``positions`` (the last row: the joints where the fetch ends, after the retreat). The
+    arm's joints at a place other than home are those a fetch of the task's first part type
+    from its first slot, planned from home with the tray empty, ends with there: one joint
+    state per place, so that the cache stays small (places x slots x destinations x the tray
+    contents met plans in all).
     """
 
     def __init__(self, planner, parts):
@@ -95,14 +96,15 @@ class PlannerFetchTimes:
     ) -> FetchTime:
         """The planned fetch's duration and release time (s); planned once per key.
 
-        staged: the (tray slot, part type) pairs on the tray. Raises FetchRefused (with the
-        planner's reason) when the planner finds no motion.
+        staged: the parts on the tray, (tray slot, part type) pairs or {tray slot: part type}.
+        Raises FetchRefused (with the planner's reason) when the planner finds no motion.
         """
-        key = (place, part, slot, destination, tuple(staged))
+        placed = tuple(sorted((s, p) for s, p in dict(staged).items() if p))
+        key = (place, part, slot, destination, placed)
         if key not in self._cache:
             try:
                 trajectory = self.planner.plan(part, start=self._joints(place), slot=slot,
-                                               destination=destination, staged=dict(staged))
+                                               destination=destination, staged=dict(placed))
             except PlanningError as error:
                 self._cache[key] = FetchRefused(str(error))
             else:

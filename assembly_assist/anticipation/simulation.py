@@ -228,8 +228,11 @@ class Session:
             start = max(now, self.arm.done_at) if moving is not None else now
             origin = moving.destination if moving is not None else self.arm.place
             try:
+                # timed with the tray as it will be then: the part in motion put down
+                put_down = moving is None or self.state.released
+                after = self.state if put_down else scheduler.release(self.state)
                 release = start + self.times.fetch(
-                    origin, part, self._slot(part), HANDOVER, self._staged()
+                    origin, part, self._slot(part), HANDOVER, self._staged(after)
                 ).release
             except FetchRefused:  # the arm cannot bring it: the person fetches it
                 release = math.inf
@@ -286,9 +289,10 @@ class Session:
             self.arm.place = self.arm.destination
             self.arm.free_at = self.arm.done_at
 
-    def _staged(self) -> tuple:
-        """The (tray slot, part type) pairs standing on the tray now."""
-        return tuple((slot, part) for slot, part in self.state.tray if part is not None)
+    @staticmethod
+    def _staged(state) -> tuple:
+        """The (tray slot, part type) pairs standing on the tray of a StagingState."""
+        return tuple((slot, part) for slot, part in state.tray if part is not None)
 
     def _start(self):
         """Start the scheduler's next fetch, if any, when the arm is free; True if started."""
@@ -301,7 +305,7 @@ class Session:
             slot = self._slot(fetch.part)
             try:
                 took = self.times.fetch(
-                    self.arm.place, fetch.part, slot, fetch.destination, self._staged()
+                    self.arm.place, fetch.part, slot, fetch.destination, self._staged(self.state)
                 )
             except FetchRefused:  # the planner finds no motion: the scheduler's rule 7
                 self.state = scheduler.failed(scheduler.start(self.state, fetch))

@@ -85,9 +85,12 @@ def test_planner_times_are_planned_with_the_staged_parts_and_cached_per_tray():
     assert planner.staged == {'tray_1': 'b'}
     assert times.fetch('home', 'a', 0, 'tray_2', (('tray_1', 'b'),)) == first
     assert len(planner.calls) == 1
+    assert times.fetch('home', 'a', 0, 'tray_2', {'tray_1': 'b'}) == first  # a dict alike
+    times.fetch('home', 'a', 0, 'tray_2', {'tray_1': 'a'})  # another part there: planned
+    assert planner.staged == {'tray_1': 'a'} and len(planner.calls) == 2
     times.fetch('home', 'a', 0, 'tray_2')
     assert planner.staged == {}
-    assert len(planner.calls) == 2
+    assert len(planner.calls) == 3
 
 
 def test_a_fetch_the_planner_refuses_is_refused_and_remembered():

@@ -235,3 +235,15 @@ def test_a_fetch_is_timed_with_the_parts_standing_on_the_tray():
     assert [call[1:] for call in times.calls] == [('a', 0, 'tray_1'), ('b', 0, 'tray_2'),
                                                    ('c', 0, 'tray_3')]
     assert times.staged == [(), (('tray_1', 'a'),), (('tray_1', 'a'), ('tray_2', 'b'))]
+
+
+def test_a_request_made_while_a_part_goes_to_the_tray_is_timed_with_it_there():
+    """d (never used) is on its way to tray_1 when the person needs a: the estimate of a's
+    handover fetch and the fetch itself both start at tray_1 with d standing there."""
+    times = RecordingTimes(0.3)
+    performance = performance_of('fa p1'.split(), TASK, {})
+    Session(TASK, performance, Always(('d',)), times, TIMING, 1, random.Random(0)).run()
+    handover = [(call, staged) for call, staged in zip(times.calls, times.staged)
+                if call[1:] == ('a', 0, 'handover')]
+    assert handover and all(call[0] == 'tray_1' for call, _ in handover)
+    assert {staged for _, staged in handover} == {(('tray_1', 'd'),)}
