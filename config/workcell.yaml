@@ -151,8 +151,9 @@ tasks:
   bookcase:                   # stacks side by side, none in another's space (the planner checks).
                               # The long boards lay across the short boards and the connectors
                               # until the check; 3 cm further back (y -0.60) their carry from home
-                              # to tray_3 came within 9.8 mm of the person, and the short boards
-                              # behind them (y -0.60) took 2 s longer to the handover
+                              # to the then farthest tray slot (y 0.34) came within 9.8 mm of the
+                              # person, and the short boards behind them (y -0.60) took 2 s longer
+                              # to the handover
     long_board:               # a stack of two side boards, behind the short boards (touching)
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.60, 0.018]

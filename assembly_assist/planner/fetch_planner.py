@@ -148,6 +148,8 @@ IK_ROTATIONS = 4
 BRANCHES = 2
 #: Share of the person's max_speed the planner aims at, against sampling round-off.
 SPEED_MARGIN = 0.95
+#: How far (m) the way home lifts the hand first when the direct and the folded ways collide.
+HOME_LIFT = 0.15
 #: Times a free segment is slowed down (by trajectory.SLOWER each) to keep the person's speed.
 SLOWDOWNS = 12
 SLOWER = 0.8
@@ -1463,39 +1465,79 @@ class FetchPlanner:
         For the node to call when its queue has been empty for a while; slowed like the free
         segments when the start is near the person. A check with a method
         check_free(trajectory, staged) judges it (the collision check, against the staged
-        parts too: {tray slot: part type}, None: none); a refusal raises its PlanningError.
+        parts too: {tray slot: part type}, None: none). A refused move is tried by way of the
+        arm folded as at home where it is (joint 1 turned last), then with the hand lifted
+        HOME_LIFT first (IK); a refusal of those too raises the first refusal's PlanningError.
         """
         begin = self._start_state(start)
         placed = self._staged(staged, HANDOVER)
         home = kinematics.shift_turns(self.workcell.home, begin, self.arm.lower, self.arm.upper)
-        period = self.workcell.sample_period
-        for k in range(SLOWDOWNS):
+
+        def ways():
+            """The stops of each way home, in the order tried."""
+            yield [home]
+            yield [np.concatenate([begin[:1], home[1:]]), home]
+            lifted = kinematics.forward(self.arm, begin)
+            lifted[2, 3] += HOME_LIFT
             try:
-                positions, velocities, accelerations = sample_segment(
-                    segment(begin, home, scaled(self.limits, SLOWER**k), period), period
+                up, _ = kinematics.solve_ik(
+                    self.arm, lifted[None], begin, self.restarts, self.workcell.ik
                 )
-            except TrajectoryError as exc:
-                raise PlanningError(f'move home: {exc}') from None
-            if len(positions):
-                positions[-1] = home
-            if self._zone_speed_ok(np.vstack([begin[None], positions])):
-                break
-        else:
-            raise PlanningError('move home: too fast near the person at any speed tried')
+            except kinematics.IKError:
+                return
+            yield [up, home]
+
+        refusal = None
+        for stops in ways():
+            trajectory = self._rest_to_rest(begin, stops)
+            try:
+                for check in self.checks:
+                    if hasattr(check, 'check_free'):
+                        check.check_free(trajectory, placed)
+            except PlanningError as exc:
+                refusal = refusal or exc
+                continue
+            return trajectory
+        raise refusal
+
+    def _rest_to_rest(self, begin: np.ndarray, stops: list) -> Trajectory:
+        """Rest-to-rest segments from begin through stops, each slowed near the person."""
+        period = self.workcell.sample_period
         zero = np.zeros((1, 6))
+        samples, here = [(begin[None], zero, zero)], begin
+        for stop in stops:
+            for k in range(SLOWDOWNS):
+                try:
+                    positions, velocities, accelerations = sample_segment(
+                        segment(here, stop, scaled(self.limits, SLOWER**k), period), period
+                    )
+                except TrajectoryError as exc:
+                    raise PlanningError(f'move home: {exc}') from None
+                if len(positions):
+                    positions[-1] = stop
+                if self._zone_speed_ok(np.vstack([here[None], positions])):
+                    break
+            else:
+                raise PlanningError('move home: too fast near the person at any speed tried')
+            samples.append((positions, velocities, accelerations))
+            here = stop
+        positions, velocities, accelerations = (
+            np.concatenate([part[k] for part in samples]) for k in range(3)
+        )
+        end = len(positions) - 1
         trajectory = Trajectory(
             joint_names=JOINT_NAMES,
-            times=period * np.arange(1 + len(positions)),
-            positions=np.vstack([begin[None], positions]),
-            velocities=np.vstack([zero, velocities]),
-            accelerations=np.vstack([zero, accelerations]),
+            times=period * np.arange(len(positions)),
+            positions=positions,
+            velocities=velocities,
+            accelerations=accelerations,
             waypoints=(
                 Waypoint(
                     'home',
-                    period * len(positions),
-                    len(positions),
-                    home,
-                    kinematics.forward(self.arm, home),
+                    period * end,
+                    end,
+                    positions[end],
+                    kinematics.forward(self.arm, positions[end]),
                 ),
             ),
             sample_period=period,
@@ -1504,9 +1546,6 @@ class FetchPlanner:
             check_limits(trajectory, self.limits)
         except TrajectoryError as exc:
             raise PlanningError(f'invalid trajectory home: {exc}') from None
-        for check in self.checks:
-            if hasattr(check, 'check_free'):
-                check.check_free(trajectory, placed)
         return trajectory
 
     # -- validation -----------------------------------------------------------------------

@@ -517,7 +517,15 @@ def test_a_staged_part_beside_the_release_is_never_its_support(tight_planner):
     fetch = tight_planner.plan('shelf', slot=0, destination='tray_2')  # the tray empty
     checker = tight_planner.checks[0]
     staged = dataclasses.replace(fetch, staged=(('tray_next', 'shelf'),))
-    gap, earliest = reference(checker, staged, labels={'shelf staged on tray_next'})
+    bodies, _, pairs = checker.scene(staged)
+    by_label = {(bodies[a].label, bodies[b].label): seg for a, b, _, seg in pairs}
+    grasp, release = fetch.waypoint('grasp').index, fetch.waypoint('release').index
+    c, end = checker.clearance, len(fetch.times) - 1
+    beside = 'shelf staged on tray_next'
+    assert by_label[('carried shelf', beside)] == [(grasp, release, c)]  # no exemption
+    assert by_label[('j2n6s300_link_finger_tip_1', beside)] == [(0, end, c)]  # nor the gripper's
+    assert by_label[('carried shelf', 'tray')] != [(grasp, release, c)]  # the tray supports it
+    gap, earliest = reference(checker, staged, labels={beside})
     assert gap <= 0.0  # 5 mm from the shelf put down: within the clearance
     with pytest.raises(CollisionError, match='staged on tray_next') as caught:
         checker(staged)
@@ -540,6 +548,51 @@ def test_the_way_home_is_checked_against_obstacles_and_staged_parts(shelf_planne
     with pytest.raises(CollisionError, match='block') as caught:
         blocked.check_free(home)
     assert caught.value.time <= home.times[middle]
-    planner = FetchPlanner(shelf_planner.workcell, shelf_planner.arm, 'shelf_game', (blocked,))
-    with pytest.raises(CollisionError, match='block'):
+    at_home = kinematics.forward(shelf_planner.arm, shelf_planner.workcell.home)[:3, 3]
+    lid = Obstacle('lid', at_home, np.array([0.05, 0.05, 0.05]))  # every way home ends there
+    cell = with_obstacles(shelf_planner.workcell, [lid])
+    planner = FetchPlanner(
+        cell, shelf_planner.arm, 'shelf_game', (CollisionChecker(shelf_planner.arm, cell),)
+    )
+    with pytest.raises(CollisionError, match='lid'):
         planner.plan_home(start)
+
+
+def test_the_way_home_goes_around_a_staged_column_when_the_direct_one_is_refused(shelf_planner):
+    """From tray_1, a column standing on tray_3: the direct move comes within the clearance of
+    it; the way home planned is another (folded or lifted first), clear of it."""
+    planner = shelf_planner
+    start = planner.plan('short_column', slot=0, destination='tray_1',
+                         staged={'tray_3': 'long_column'}).positions[-1]
+    after = {'tray_1': 'short_column', 'tray_3': 'long_column'}
+    staged = (('tray_1', 'short_column'), ('tray_3', 'long_column'))
+    checker = planner.checks[0]
+    home = kinematics.shift_turns(planner.workcell.home, start, planner.arm.lower,
+                                  planner.arm.upper)
+    direct = planner._rest_to_rest(start, [home])
+    checker.check_free(direct)  # clear of everything else
+    with pytest.raises(CollisionError, match='long_column staged on tray_3'):
+        checker.check_free(direct, staged)
+    way = planner.plan_home(start, after)
+    checker.check_free(way, staged)  # raises if it comes within the clearance
+    assert len(way.times) > len(direct.times)
+    assert np.allclose(way.positions[-1], home) and np.allclose(way.positions[0], start)
+
+
+def test_the_free_segment_is_checked_against_staged_parts(shelf_planner):
+    """A column staged where the move to the pre-grasp passes: check_range of that segment
+    names it (the free segment's pairs include the staged parts)."""
+    fetch = shelf_planner.plan('shelf', slot=0, destination='tray_2')
+    pre = fetch.waypoint('pre_grasp').index
+    tool = kinematics.forward(shelf_planner.arm, fetch.positions[pre // 2])[:3, 3]
+    column = shelf_planner.parts['long_column']
+    spot = dataclasses.replace(shelf_planner.workcell.tray[0], name='tray_spot',
+                               position=tool - [0.0, 0.0, column.size[2] / 2])
+    cell = dataclasses.replace(shelf_planner.workcell,
+                               tray=(*shelf_planner.workcell.tray, spot))
+    checker = CollisionChecker(shelf_planner.arm, cell, 'shelf_game')
+    assert checker.check_range(fetch, 0, pre) is None
+    staged = dataclasses.replace(fetch, staged=(('tray_spot', 'long_column'),))
+    with pytest.raises(CollisionError, match='long_column staged on tray_spot') as caught:
+        checker.check_range(staged, 0, pre)
+    assert caught.value.time <= fetch.times[pre // 2]

@@ -441,6 +441,10 @@ class StubPlanner:
         self.staged = staged
         raise self.error
 
+    def plan_home(self, start, staged=None):
+        self.home_staged = staged
+        raise self.error
+
 
 @pytest.fixture
 def stub_node(monkeypatch):
@@ -493,6 +497,8 @@ def test_a_fetch_is_planned_with_the_parts_on_the_tray(stub_node):
     node.on_request(String(data='shelf'))
     node.tick()
     assert node.planner.staged == dict(tray)
+    node.go_home()  # the way home too
+    assert node.planner.home_staged == dict(tray) and node.active is None
 
 
 def test_a_bug_in_planning_is_not_caught(stub_node):
