@@ -1467,7 +1467,8 @@ class FetchPlanner:
         check_free(trajectory, staged) judges it (the collision check, against the staged
         parts too: {tray slot: part type}, None: none). A refused move is tried by way of the
         arm folded as at home where it is (joint 1 turned last), then with the hand lifted
-        HOME_LIFT first (IK); a refusal of those too raises the first refusal's PlanningError.
+        HOME_LIFT first (IK); a refusal of those too (or a way that cannot keep the limits)
+        raises the first refusal's PlanningError.
         """
         begin = self._start_state(start)
         placed = self._staged(staged, HANDOVER)
@@ -1489,8 +1490,8 @@ class FetchPlanner:
 
         refusal = None
         for stops in ways():
-            trajectory = self._rest_to_rest(begin, stops)
             try:
+                trajectory = self._rest_to_rest(begin, stops)
                 for check in self.checks:
                     if hasattr(check, 'check_free'):
                         check.check_free(trajectory, placed)
