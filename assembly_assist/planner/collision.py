@@ -463,7 +463,7 @@ class CollisionChecker:
                 self.objects + obstacle_objects,
                 _cut(self._free_pairs(len(obstacles), end), first, last),
             )
-        pairs = [(i, k, False, [(0, end, c)]) for i, k in self.self_pairs]
+        pairs = self._free_pairs(0, end)  # the arm's own
         carried = self._part_body(trajectory, q[grasp])
         bodies = self.bodies + [carried] + obstacles
         objects = self.objects + [fcl.CollisionObject(carried.shape.geometry())] + obstacle_objects
@@ -539,7 +539,10 @@ class CollisionChecker:
         return bodies, objects
 
     def _free_pairs(self, obstacles: int, end: int) -> list:
-        """Pairs of a motion without a part: the arm's own, and moving bodies to obstacles."""
+        """Pairs of a motion without a part: the arm's own, and moving bodies to obstacles.
+
+        obstacles: how many obstacle bodies follow the arm's; end: the last sample.
+        """
         c = self.clearance
         pairs = [(i, k, False, [(0, end, c)]) for i, k in self.self_pairs]
         return pairs + [
