@@ -1182,10 +1182,10 @@ class FetchPlanner:
             if hasattr(check, 'check_range')
         ]
         rotation, turn = rotation_of(shift), rotation_key(shift)
+        validated = (entry, self._check_samples, None, ())  # at every rotation (joint 6 turned)
         alone = None
         for k, (rule, turned) in enumerate(rules):
-            # validation's verdict holds at every tool rotation (a turn of joint 6)
-            key = (entry, rule, turn, staged) if k else (entry, rule, None, ())
+            key = (entry, rule, turn, staged) if k else validated
             if key not in candidate.verdicts:
                 if alone is None:
                     pre = candidate.paths[0].joints[0] + rotation
@@ -1194,9 +1194,8 @@ class FetchPlanner:
                             spec, slot, destination, pre, candidate, rotation, entry, None, staged
                         )
                     except TrajectoryError as exc:  # a line breaks a limit at this entry
-                        error = PlanningError(str(exc))
-                        candidate.verdicts[(entry, self._check_samples, None, ())] = error
-                        return Refusal(error), None
+                        candidate.verdicts[validated] = PlanningError(str(exc))
+                        return Refusal(candidate.verdicts[validated]), None
                 passed = turned is not None and any(
                     (other[:2], other[3]) == (key[:2], key[3]) and verdict is None
                     for other, verdict in candidate.verdicts.items()

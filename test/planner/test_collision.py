@@ -78,6 +78,17 @@ def reference(checker, trajectory, labels=None, first=0, last=None):
     return smallest, earliest
 
 
+def assert_verdict_of_brute_force(checker, trajectory):
+    """The check refuses a fetch at the earliest colliding sample brute force finds, or passes."""
+    gap, earliest = reference(checker, trajectory)
+    if gap <= 0.0:
+        with pytest.raises(CollisionError) as caught:
+            checker(trajectory)
+        assert caught.value.time == pytest.approx(earliest)
+    else:
+        assert checker(trajectory) is None
+
+
 # --- the URDF -----------------------------------------------------------------------------
 
 
@@ -253,14 +264,7 @@ def test_verdict_on_real_fetches_equals_brute_force(request, task, part):
         'shelf_planner' if task == 'shelf_game' else 'bookcase_planner'
     )
     checker = CollisionChecker(planner.arm, planner.workcell, task)
-    trajectory = planner.plan(part, slot=0)
-    gap, earliest = reference(checker, trajectory)
-    if gap <= 0.0:
-        with pytest.raises(CollisionError) as caught:
-            checker(trajectory)
-        assert caught.value.time == pytest.approx(earliest)
-    else:
-        assert checker(trajectory) is None
+    assert_verdict_of_brute_force(checker, planner.plan(part, slot=0))
 
 
 def test_an_obstacle_in_the_way_of_a_fetch_is_caught(shelf_planner, fetch):
@@ -503,13 +507,7 @@ def test_a_staged_part_is_a_box_on_its_tray_slot_and_checked_like_any_obstacle(s
     assert by_label[('carried short_column', 'shelf staged on tray_1')] == [
         (grasp, release, checker.clearance)
     ]
-    gap, earliest = reference(checker, staged)
-    if gap <= 0.0:
-        with pytest.raises(CollisionError) as caught:
-            checker(staged)
-        assert caught.value.time == pytest.approx(earliest)
-    else:
-        assert checker(staged) is None
+    assert_verdict_of_brute_force(checker, staged)
     assert checker(fetch) is None  # the same motion with the tray empty
 
 
