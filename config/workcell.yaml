@@ -38,6 +38,14 @@ gripper:                      # j2n6s300_joint_finger_1..3, rad (kinova-ros xacr
   closed: 1.2                 # commanded closed angle; the fingers stop on the part before it
   closing_time: 1.0           # s to close (and to open): about a second (KINOVA_GEN2.md); the
                               # arm rests at the grasp this long, and at a tray slot's release
+  withdraw: 0.025             # m: after a release the hand first rises straight up along the part
+                              # (the withdraw) until the tool is this far above the part's top, so
+                              # the open fingers slide off it and never drag it; from there the
+                              # part is an obstacle like any other. The open fingers of the
+                              # collision model reach 13.8 mm below the tool, so at least that
+                              # plus safety.clearance: 23.8 mm (the collision checker refuses a
+                              # workcell with less). At 0.030 the shelf game's simulated saving
+                              # was 0.3 %, at 0.025 0.6 %
 
 ik:
   position_tolerance: 1.0e-4  # m
@@ -71,7 +79,8 @@ handover:                     # tool pose where the person takes the part
                                 # waypoints fail and they are carried around (up to 13 s)
   retreat: [-0.12, -0.12, 0.10]  # retreat waypoint = handover + retreat: back, up and towards the
                                 # storage, just out of the person's zone, where the next fetch (or the
-                                # way home) starts (straight back made chained fetches ~1 s slower)
+                                # way home) starts (straight back made chained fetches ~1 s slower);
+                                # reached from the withdraw (gripper.withdraw) by a joint segment
   dwell: 1.0                    # s at rest at the handover (the fingers open meanwhile)
 
 tray:                         # staging tray: parts placed ahead of need, within the person's reach
@@ -79,8 +88,10 @@ tray:                         # staging tray: parts placed ahead of need, within
   # the slot position, the slot's yaw); requested fetches still go to the handover.
   approach: [-0.15, 0.0, 0.15]  # carry waypoint = release + approach: put down from above and
                                 # behind, lengthened until the part is outside the person's zone
-  retreat: [-0.12, -0.12, 0.10]  # retreat waypoint = release + retreat: out of the person's zone,
-                                # towards the storage, as at the handover
+  retreat: [-0.12, -0.12, 0.12]  # retreat waypoint = release + retreat: out of the person's zone,
+                                # towards the storage, as at the handover but 0.02 m higher: from
+                                # the withdraw above a long column on tray_1 (0.08 m up, at the
+                                # arm's reach) the line to 0.10 m folds the wrist (joint 5 at 0)
   # The parts on the tray are obstacles to every fetch. The slots are 0.20 m apart so that a
   # board put down between two others keeps the clearance with its open fingertips (21 mm past
   # the board's edge): with every other slot holding one part type, 9 of 150 fetches are

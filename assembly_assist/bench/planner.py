@@ -260,7 +260,7 @@ def print_handover_chained(planner: FetchPlanner) -> None:
 
 #: Pieces of a fetch between consecutive waypoints (the dwells at the grasp and the release
 #: count with the piece after them).
-PIECES = ('to pre_grasp', 'approach', 'lift', 'carry', 'place', 'retreat')
+PIECES = ('to pre_grasp', 'approach', 'lift', 'carry', 'place', 'withdraw', 'retreat')
 
 
 def breakdown(trajectory: FetchTrajectory, velocity: np.ndarray) -> list:
@@ -277,7 +277,7 @@ def print_breakdown(planner: FetchPlanner) -> None:
     """Where the time goes: each piece of the first slot's fetches from home, against its bound."""
     print(
         f'task {planner.task}: pieces of the fetches from home (slot 0), duration / bound (s); '
-        'lift and retreat include the dwell before them'
+        'lift and withdraw include the dwell before them'
     )
     print(f'  {"part":<14}{"to":<10}' + ''.join(f'{name:>14}' for name in PIECES))
     destinations = [HANDOVER] + [slot.name for slot in planner.workcell.tray]

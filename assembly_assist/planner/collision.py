@@ -4,7 +4,9 @@ The arm's shapes are the `<collision>` cylinders and spheres of the URDF, placed
 forward kinematics of its joint tree (the fingers at FINGER_ANGLE); the obstacles are the
 workcell's boxes and the parts staged on the tray (a fetch's ``staged``: each part's box as it
 was put down); the carried part is its bounding box, held by the tool from the 'grasp' to
-the 'release' waypoint as it stood in its slot. Every checked pair keeps ``safety.clearance``.
+the 'release' waypoint as it stood in its slot, and from the release on an obstacle where it
+was put down (the person holds it there at the handover). Every checked pair keeps
+``safety.clearance``.
 
 Not every sample is checked. Between two checked samples a and b, no point of a shape moves
 farther than its *sweep bound*, sum_j V_j R_j: V_j is joint j's travel from a to b (the summed
@@ -34,7 +36,11 @@ Allowed contacts (not checked, or checked at zero clearance):
   its support surface during the lift;
 - the hand and fingers against those supports, from the waypoint before the grasp to the one
   after it (and likewise around the release): they may come closer than the clearance, but
-  must not touch.
+  must not touch;
+- the hand and fingers against the part put down, from the release to the next waypoint (the
+  withdraw's end): they slide straight up off it (the planner's withdraw, a line within 2 mm),
+  so that a part reaching into the open hand is not dragged; the other links keep the
+  clearance from it from the release on.
 Plain Python: no ROS imports here.
 """
 
@@ -68,6 +74,8 @@ SPINE_POINTS = 9
 HOLDING_LINKS = ('j2n6s300_link_6', 'j2n6s300_end_effector') + tuple(
     f'j2n6s300_link_finger{tip}_{i}' for tip in ('', '_tip') for i in (1, 2, 3)
 )
+#: The tool axis in the tool frame (it points down at a top-down grasp).
+AXIS_Z = np.array([0.0, 0.0, 1.0])
 #: Link pairs of the arm that are checked against each other: those the kinova-ros SRDF of the
 #: j2n6s300 leaves enabled (upper arm against wrist, hand and fingers).
 SELF_PAIRS = tuple(
@@ -130,6 +138,19 @@ class Shape:
         return np.eye(3)[longest] * size[longest] / 2.0, 0.5 * float(
             np.hypot(*np.delete(size, longest))
         )
+
+    def extent_along(self, pose: np.ndarray, direction: np.ndarray) -> float:
+        """Farthest any point of the shape gets along a unit direction, placed at pose (m)."""
+        rotation, centre = pose[:3, :3], pose[:3, 3]
+        local = rotation.T @ direction  # the direction in the shape's frame
+        reach = float(centre @ direction)
+        if self.kind == 'sphere':
+            return reach + self.dimensions[0]
+        if self.kind == 'cylinder':
+            radius, length = self.dimensions
+            along = min(abs(float(local[2])), 1.0)
+            return reach + length / 2.0 * along + radius * math.sqrt(1.0 - along**2)
+        return reach + 0.5 * float(np.abs(local) @ np.array(self.dimensions))
 
     def geometry(self):
         """The FCL geometry of the shape."""
@@ -363,6 +384,13 @@ class CollisionChecker:
             raise kinematics.KinematicsError(
                 f'the collision URDF {urdf} does not place {TOOL_LINK} as the arm does'
             )
+        depth = self.hand_depth(home)
+        if workcell.gripper.withdraw < depth + self.clearance:
+            raise WorkcellError(
+                f'workcell {workcell.path}: gripper.withdraw ({workcell.gripper.withdraw} m) '
+                f'must be at least the open hand\'s depth below the tool in {urdf} '
+                f'({depth:.4f} m) plus safety.clearance ({self.clearance} m)'
+            )
         self.axes = [next(j for j in self.model.joints if j.name == n) for n in JOINT_NAMES]
         self.axis_directions = np.array([joint.axis for joint in self.axes])
         self.bodies = [self._body(link, link, shape) for link, shape in self.model.shapes]
@@ -390,6 +418,19 @@ class CollisionChecker:
             for k in range(i + 1, len(self.bodies))
             if frozenset((self.bodies[i].link, self.bodies[k].link)) in wanted
         ]
+
+    def hand_depth(self, q: np.ndarray) -> float:
+        """How far the hand and the open fingers reach beyond the tool along its axis (m).
+
+        At joints q (1, 6); the same at any: the holding links ride on the last joint.
+        """
+        poses = self.model.link_poses(q)
+        tool = poses[TOOL_LINK][0]
+        return max(
+            shape.extent_along(np.linalg.inv(tool) @ poses[link][0] @ shape.origin, AXIS_Z)
+            for link, shape in self.model.shapes
+            if link in HOLDING_LINKS
+        )
 
     def _body(self, label: str, link: str, shape: Shape) -> _Body:
         """A body riding on link, with its reach from every arm joint's axis."""
@@ -433,10 +474,9 @@ class CollisionChecker:
         A pair is (body, other body, other is an obstacle, segments), each segment an inclusive
         sample range within first..last (None: the fetch's end) with the clearance kept on it
         (the allowed contacts of the module docstring). The obstacles: the workcell's, then
-        the fetch's staged parts (`obstacles_with`). The carried part and its supports
-        change nothing outside the waypoints before the grasp and after the release (where
-        the gripper's exemption ends the whole clearance holds again): a range outside them
-        has neither.
+        the fetch's staged parts (`obstacles_with`), and from the release on the part as
+        put down. A range that ends by the waypoint before the grasp (a free segment) has
+        only the workcell's obstacles and the staged parts.
         """
         q = np.asarray(trajectory.positions, dtype=np.float64)
         end = len(q) - 1
@@ -457,7 +497,7 @@ class CollisionChecker:
         lowering, leaving = marks[r], marks[r + 2]  # and the release
         c = self.clearance
         obstacles, obstacle_objects = self.obstacles_with(trajectory.staged)
-        if last <= reaching or first >= leaving:
+        if last <= reaching:
             return (
                 self.bodies + obstacles,
                 self.objects + obstacle_objects,
@@ -491,6 +531,19 @@ class CollisionChecker:
             for i, body in enumerate(self.bodies)
             if body.link not in HOLDING_LINKS
         ]
+        # the part as put down: an obstacle from the release on (to the open hand and
+        # fingers from the withdraw's end: until then they slide straight up off it), as the
+        # box that holds it in the base frame (exact at a release's quarter-turn yaws)
+        placed = self._poses([carried], q[[release]])[0, 0]
+        name = f'{trajectory.part} put down'
+        size = np.abs(placed[:3, :3]) @ np.array(carried.shape.dimensions)
+        centre = _translation(placed[:3, 3])
+        shape = Shape(name, 'box', tuple(size), centre)
+        bodies.append(_Body(name, shape, None, np.zeros(len(JOINT_NAMES)), 0, centre))
+        objects.append(fcl.CollisionObject(shape.geometry()))
+        for i in self.moving:
+            since = leaving if self.bodies[i].link in HOLDING_LINKS else release
+            pairs.append((i, len(bodies) - 1, True, [(since, end, c)]))
         return bodies, objects, _cut(pairs, first, last)
 
     def check_free(self, trajectory: Trajectory, staged: tuple = ()) -> CheckStats:

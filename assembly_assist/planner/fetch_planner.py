@@ -1,6 +1,7 @@
 """Fetch planner: from the current joints to a part's storage slot, then to its destination.
 
-A fetch is a chain of Cartesian waypoints: pre_grasp, grasp, lift, carry, release, retreat.
+A fetch is a chain of Cartesian waypoints: pre_grasp, grasp, lift, carry, release, withdrawn,
+retreat.
 The destination is the handover (the person takes the part) or a slot of the staging tray
 (the part is put down top-down, its base at the slot position, at the slot's yaw). The hand
 is at rest only where it must be: at the grasp (the fingers close), at the release (they
@@ -11,17 +12,24 @@ Motion pieces, each blended into the next without stopping except at the rests:
   along the approach line, with target_velocity q'(0) v and target_acceleration q''(0) v^2
   of the approach at its entry speed v (half the line's speed limit, and no more than it can
   stop from over its length); both are timed and the faster kept;
-- approach (pre_grasp -> grasp), lift (grasp -> lift), place (carry -> release) and retreat
-  (release -> retreat): straight Cartesian lines, dense IK along them
+- approach (pre_grasp -> grasp), lift (grasp -> lift), place (carry -> release) and withdraw
+  (release -> withdrawn): straight Cartesian lines, dense IK along them
   (`kinematics.follow_path`), timed by `trajectory.time_path` so that every joint keeps its
-  limits, the tool pointing down at the grasp's (or release's) rotation;
+  limits, the tool pointing down at the grasp's (or release's) rotation. The withdraw rises
+  straight up until the open hand is gripper.withdraw above the top of the part just let go
+  (the part's top above the grasp point, plus that), so the fingers slide off it; from its
+  end the part is an obstacle to the collision check;
 - carry (lift -> carry): a ruckig joint-space segment whose start and target states are the
   lift line's end and the place line's start at their blend speeds (q' v and q'' v^2, v half
   each line's speed limit at that end), so lift and carry are passed moving. It is kept only
   if the tool stays within max_tilt of pointing down at 25 samples (every sample in
   `validate`) and slowed where the tool or the part would move too fast in a person zone:
   along its own joint curve on that stretch only (`trajectory.slowed_segment`), else, if
-  that breaks a joint limit, re-planned with softer limits or slower as a whole.
+  that breaks a joint limit, re-planned with softer limits or slower as a whole;
+- retreat (withdrawn -> retreat): a ruckig joint-space segment from the withdraw's end at its
+  blend speed to the retreat waypoint at rest (its joints from dense IK along the line from
+  the withdraw's end, for the IK branch), slowed near the person like the carry, else with
+  the limits scaled down.
 The carry waypoint is the nearest point, along the configured approach direction or a few
 around it, where the carried part (its corners' cylinder about the tool axis) is outside
 every person zone (safety.person_zone around the handover and every tray slot); for a tray
@@ -30,9 +38,10 @@ NEAREST nearest (a tray's shortest place line often passes near a wrist singular
 quickest of the others by a rough estimate of joint 1's turn (`carry_estimate`). In a zone the
 lines are capped so that no corner of the part moves faster than its max_speed, at a
 constant orientation. Every result is validated sample by sample: the joint limits
-(`check_limits`; a sampled approach or retreat that breaks one is re-timed slower, a
-candidate whose lift, carry or place does is dropped for the next), and by forward
-kinematics the lines (2 mm), the tilt of the carried part and the speeds near the person.
+(`check_limits`; a sampled approach that breaks one is re-timed slower, a candidate whose
+lift, carry, place or withdraw does is dropped for the next), and by forward
+kinematics the lines (2 mm; the withdraw too), the tilt of the carried part and the speeds
+near the person.
 
 Choosing: a tool rotation about the tool axis is joint 6 turned, the rest of the arm and the
 carried part as before, so a chain (pre-grasp to retreat) is solved at the part's first
@@ -90,11 +99,19 @@ from assembly_assist.planner.trajectory import (
 )
 from assembly_assist.planner.workcell import PartType, Slot, Workcell, WorkcellError, load_workcell
 
-CARTESIAN_WAYPOINTS = ('pre_grasp', 'grasp', 'lift', 'carry', 'release', 'retreat')
+CARTESIAN_WAYPOINTS = (
+    'pre_grasp',
+    'grasp',
+    'lift',
+    'carry',
+    'release',
+    'withdrawn',
+    'retreat',
+)
 #: A validated trajectory puts the tool within these of every Cartesian waypoint (m, rad).
 POSITION_TOLERANCE = 1e-3
 ROTATION_TOLERANCE = math.radians(1.0)
-#: ... and within this of the approach, lift, place and retreat lines at every sample (m).
+#: ... and within this of the approach, lift, place and withdraw lines at every sample (m).
 LINE_TOLERANCE = 2e-3
 #: Spacing of the dense IK knots along Cartesian paths (m); a cubic spline joins them.
 KNOT_SPACING = 0.02
@@ -190,11 +207,13 @@ class Candidate:
 
     In canonical turns; a plan turns it to the others (joint 6, `FetchPlanner.rotation_turns`).
 
-    paths: approach, lift, place and retreat lines (JointPath); pieces: their (end, speed
+    paths: approach, lift, place and withdraw lines (JointPath); pieces: their (end, speed
     cap) lists; approach_timings: the approach's PathTiming per entry speed; timings: the
-    lift's, place's and retreat's (the lift leaving and the place entering at the carry's
-    blend speeds); carry: the sampled joint segment between them (positions, velocities,
-    accelerations at t = period, ..., its end); poses: the tool pose of each Cartesian
+    lift's, place's and withdraw's (the lift leaving and the place entering at the carry's
+    blend speeds, the withdraw leaving at the retreat's); carry: the sampled joint segment
+    between lift and place (positions, velocities, accelerations at t = period, ..., its
+    end); retreat: the sampled joint segment from the withdraw's end to the retreat waypoint,
+    ending at rest; poses: the tool pose of each Cartesian
     waypoint; durations: the fixed part's duration (s) per approach entry speed (0: the free
     segment stops at the pre-grasp); low, high: each joint's extremes over the chain.
     """
@@ -204,6 +223,7 @@ class Candidate:
     approach_timings: dict
     timings: tuple
     carry: object
+    retreat: object
     poses: dict
     durations: dict
     low: np.ndarray
@@ -229,16 +249,22 @@ class GraspSide(NamedTuple):
 
 
 class ReleaseSide(NamedTuple):
-    """A release branch's place and retreat lines, timed (`FetchPlanner._release_side`).
+    """A release branch's place and withdraw lines, timed (`FetchPlanner._release_side`).
 
-    place, retreat: (JointPath, pieces); enter: the tool speed entering the place line
-    (m/s); timings: their PathTimers (as GraspSide's), None if either cannot be timed.
+    place, withdraw: (JointPath, pieces); enter: the tool speed entering the place line,
+    leave: leaving the withdraw (m/s); timings: their PathTimers (as GraspSide's), None if
+    either cannot be timed; retreat_end: the joints at the retreat waypoint; retreat: the
+    retreat segment from the withdraw's end at full limits (a ruckig Trajectory), None if
+    timings is.
     """
 
     place: tuple
-    retreat: tuple
+    withdraw: tuple
     enter: float
+    leave: float
     timings: tuple | None
+    retreat_end: np.ndarray
+    retreat: object
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,10 +291,12 @@ class SharedRelease:
     grasp's turned to the destination): so solved once for them
     (`FetchPlanner._served_lines`). joints, turn: the release branches at the part's first
     tool rotation and the release turn of each (`FetchPlanner._branches`); offsets: the
-    carry waypoints outside the person zones, nearest first; retreat_ok, retreat_paths: the
-    retreat lines followed from the branches (a JointPath per branch followed); places:
+    carry waypoints outside the person zones, nearest first; retreat_ok: whether the
+    withdraw and the line on to the retreat waypoint were followed from each branch;
+    withdraw_paths: the withdraw's JointPath per branch followed; retreat_ends: the joints at
+    the retreat waypoint per branch (the retreat segment's target); places:
     {carry waypoint offset: (place line joints, followed, a JointPath per branch whose place
-    and retreat are followed)}, as followed so far; sides: {(carry waypoint offset, branch,
+    and withdraw are followed)}, as followed so far; sides: {(carry waypoint offset, branch,
     whole-turn shift): ReleaseSide}, as timed so far (the part's corners in the tool frame,
     which cap the lines near the person, are those of the first rotation, at every slot of
     the yaw).
@@ -278,7 +306,8 @@ class SharedRelease:
     turn: np.ndarray
     offsets: list
     retreat_ok: np.ndarray | None = None
-    retreat_paths: dict = field(default_factory=dict)
+    withdraw_paths: dict = field(default_factory=dict)
+    retreat_ends: np.ndarray | None = None
     places: dict = field(default_factory=dict)
     sides: dict = field(default_factory=dict)
 
@@ -583,12 +612,12 @@ class FetchPlanner:
 
         At the part's first tool rotation (a plan turns them to the others), each grasp
         branch is paired with the nearest release branches (`_pairs`). The approach and
-        lift lines are followed from each grasp branch, the place and retreat lines from
-        each release branch (random-restart IK of the release poses, the
-        part turned by release_turns); the carry between lift and carry waypoints is a
-        joint-space ruckig segment blended into both lines (entered and left at the lines'
-        blend speeds), kept only if the tool stays within max_tilt of down at every sample
-        (coarse here, every sample in validate).
+        lift lines are followed from each grasp branch, the place lines and the withdraw (and
+        the line on from it, for the retreat waypoint's joints) from each release branch
+        (random-restart IK of the release poses, the part turned by release_turns); the carry
+        between lift and carry waypoints is a joint-space ruckig segment blended into both
+        lines (entered and left at the lines' blend speeds), kept only if the tool stays
+        within max_tilt of down at every sample (coarse here, every sample in validate).
         """
         starts = self.grasp_branches(task, part, slot)
         rotated = grasp_poses(part, slot)  # the first rotation's is the chain's
@@ -626,9 +655,9 @@ class FetchPlanner:
         releases = targets[release_turn]  # the first rotation's, turned by each release turn
         corners = part_corners(part, slot, grasps)
         speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
-        s_retreat, retreat_targets = line_poses(
-            releases, translated(releases, destination.retreat)
-        )
+        rise = max(part.size[2] - part.grasp_height, 0.0) + self.workcell.gripper.withdraw
+        s_retreat, retreat_targets = retreat_poses(releases, rise, destination.retreat)
+        withdrawn = withdraw_knots(rise)  # knots of the withdraw
         nearest = (
             self._outside_zones(point, part_hull(corners), destination.approach)
             if shared is None
@@ -653,7 +682,11 @@ class FetchPlanner:
             )
             if retreat:
                 shared.retreat_ok = ok.pop(0)
-                shared.retreat_paths = joint_paths(s_retreat, joints.pop(0), shared.retreat_ok)
+                followed = joints.pop(0)
+                shared.withdraw_paths = joint_paths(
+                    s_retreat[:withdrawn], followed[:, :withdrawn], shared.retreat_ok
+                )
+                shared.retreat_ends = followed[:, -1]
             for k, back, followed in zip(lines, joints, ok):
                 paths = joint_paths(places[k][0], back[:, ::-1], followed & shared.retreat_ok)
                 shared.places[lines_at[k]] = (back, followed, paths)
@@ -663,9 +696,10 @@ class FetchPlanner:
             first = PLACE_LINES if destination.base else 1  # as many as serve (FOLLOW_ROWS)
             follow(list(range(min(first, len(places)))), retreat=True)
             self.releases[shared_key] = shared
-        retreat_ok, retreat_paths = shared.retreat_ok, shared.retreat_paths
+        retreat_ok, withdraw_paths = shared.retreat_ok, shared.withdraw_paths
+        withdraw_targets = retreat_targets[:, :withdrawn]
         grasp_side = {}  # the approach and lift lines of the grasp branches paired so far
-        release_side = shared.sides  # the place and retreat lines, shared by the slots
+        release_side = shared.sides  # the place and withdraw lines, shared by the slots
         dwell = self.workcell.gripper.closing_time + destination.dwell
         approach_paths = joint_paths(s_approach, approach_joints[:, ::-1], grasp_ok)
         lift_paths = joint_paths(s_lift, lift_joints, grasp_ok)
@@ -695,8 +729,9 @@ class FetchPlanner:
                             place_paths[b].shifted(shift), place_targets[b], corners[g], speed
                         ),
                         self._line(
-                            retreat_paths[b].shifted(shift), retreat_targets[b], None, speed
+                            withdraw_paths[b].shifted(shift), withdraw_targets[b], None, speed
                         ),
+                        shared.retreat_ends[b] + shift,
                     )
                 poses = {
                     'pre_grasp': pre[g],
@@ -704,6 +739,7 @@ class FetchPlanner:
                     'lift': lifted[g],
                     'carry': carry_points[b],
                     'release': releases[b],
+                    'withdrawn': retreat_targets[b, withdrawn - 1],
                     'retreat': retreat_targets[b, -1],
                 }
                 pending = self._pending(grasp_side[g], release_side[key], corners[g], dwell, poses)
@@ -769,13 +805,14 @@ class FetchPlanner:
             )
         return [offset for _, _, offset in sorted(offsets, key=lambda o: o[:2])]
 
-    def _carried_speeds(self, positions: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    def _carried_speeds(self, positions: np.ndarray, corners) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
 
-        At every sample, the tool point and the part's corners (8, 3, tool frame); the corners
-        only over the stretch where the tool is within the part's reach of a zone (elsewhere
-        no point is in one: the speeds there are zero).
+        At every sample, the tool point and the part's corners (8, 3, tool frame; None: no
+        part, the tool alone); the corners only over the stretch where the tool is within the
+        part's reach of a zone (elsewhere no point is in one: the speeds there are zero).
         """
+        corners = np.zeros((1, 3)) if corners is None else corners
         tools = kinematics.forward(self.arm, positions)
         speeds = np.zeros(len(positions) - 1)
         reach = self.workcell.safety.person_radius + np.linalg.norm(corners, axis=-1).max()
@@ -795,8 +832,8 @@ class FetchPlanner:
         speeds[steps[0] : steps[-1] + 1] = self._zone_speeds(points)
         return speeds
 
-    def _carry_samples(self, carry, start: np.ndarray, corners: np.ndarray):
-        """The sampled carry, slowed only near the person, or None.
+    def _carry_samples(self, carry, start: np.ndarray, corners):
+        """The sampled carry (or retreat: corners None), slowed only near the person, or None.
 
         Where the tool or the part would move faster than SPEED_MARGIN times the person's
         max_speed in a zone, the carry runs slower along the same joint curve
@@ -845,18 +882,34 @@ class FetchPlanner:
                 continue  # too short to stop from that speed
         return GraspSide(approach, lift, leave, timing, approach_timings)
 
-    def _release_side(self, place: tuple, retreat: tuple) -> ReleaseSide:
-        """A release branch's place and retreat lines (turned next to a lift), timed."""
+    def _release_side(self, place: tuple, withdraw: tuple, retreat_end) -> ReleaseSide:
+        """A release branch's place and withdraw lines (turned next to a lift), timed.
+
+        retreat_end: the joints at the retreat waypoint, turned as the lines.
+        """
         period = self.workcell.sample_period
         enter = self._entry_speed(*place)
+        leave = self._entry_speed(*withdraw, at_end=True)
         try:
             timings = (
                 PathTimer(place[0], list(place[1]), self.limits, period, enter),
-                PathTimer(retreat[0], list(retreat[1]), self.limits, period),
+                PathTimer(withdraw[0], list(withdraw[1]), self.limits, period, end_speed=leave),
             )
+            retreat = self._retreat_segment(withdraw[0], leave, retreat_end, self.limits)
         except TrajectoryError:
-            timings = None
-        return ReleaseSide(place, retreat, enter, timings)
+            timings = retreat = None
+        return ReleaseSide(place, withdraw, enter, leave, timings, retreat_end, retreat)
+
+    def _retreat_segment(self, withdraw: JointPath, leave: float, end, limits: Limits):
+        """The retreat: a ruckig segment from the withdraw's end at leave (m/s) to end, at rest."""
+        return segment(
+            withdraw.joints[-1],
+            end,
+            limits,
+            self.workcell.sample_period,
+            current_velocity=withdraw.spline(withdraw.length, 1) * leave,
+            current_acceleration=withdraw.spline(withdraw.length, 2) * leave**2,
+        )
 
     def _pending(
         self, grasp: GraspSide, release: ReleaseSide, corners, dwell: float, poses: dict
@@ -871,8 +924,8 @@ class FetchPlanner:
         """
         if grasp.lift_timing is None or release.timings is None or not grasp.approach_timings:
             return None
-        lines = (grasp.approach, grasp.lift, release.place, release.retreat)
-        chain = np.concatenate([path.joints for path, _ in lines])
+        lines = (grasp.approach, grasp.lift, release.place, release.withdraw)
+        chain = np.concatenate([path.joints for path, _ in lines] + [release.retreat_end[None]])
         if not kinematics.within_limits(self.arm, chain).all():
             return None
         try:
@@ -884,7 +937,8 @@ class FetchPlanner:
         tools = kinematics.forward(self.arm, coarse)
         if np.arccos(np.clip(-tools[:, 2, 2], -1.0, 1.0)).max() > self.workcell.safety.max_tilt:
             return None
-        least = max(carry.duration - self.workcell.sample_period, 0.0)
+        period = self.workcell.sample_period
+        least = max(carry.duration - period, 0.0) + max(release.retreat.duration - period, 0.0)
         timed = grasp.lift_timing.bound + sum(t.bound for t in release.timings)
         bounds = chain.min(axis=0), chain.max(axis=0)
         return Pending(
@@ -937,7 +991,7 @@ class FetchPlanner:
                 continue  # too short to stop from that speed
         if not approach_timings:
             return None
-        lines = (grasp.approach, grasp.lift, release.place, release.retreat)
+        lines = (grasp.approach, grasp.lift, release.place, release.withdraw)
         q_lift = grasp.lift[0].joints[-1]
         softer = replace(
             self.limits,
@@ -956,18 +1010,45 @@ class FetchPlanner:
         else:
             return None
         sampled[0][-1] = release.place[0].joints[0]
-        rest = sum(t.duration for t in timed) + len(sampled[0]) * period + dwell
+        retreat = self._retreat_samples(release)
+        if retreat is None:
+            return None
+        rest = sum(t.duration for t in timed) + (len(sampled[0]) + len(retreat[0])) * period
+        rest += dwell
         return Candidate(
             paths=tuple(path for path, _ in lines),
             pieces=tuple(pieces for _, pieces in lines),
             approach_timings=approach_timings,
             timings=timed,
             carry=sampled,
+            retreat=retreat,
             poses=poses,
             durations={entry: rest + t.duration for entry, t in approach_timings.items()},
             low=bounds[0],
             high=bounds[1],
         )
+
+    def _retreat_samples(self, release: ReleaseSide):
+        """The sampled retreat segment, slowed near the person like a carry, or None.
+
+        With the limits scaled down (SLOWER each time) when slowing it near the person alone
+        breaks a joint limit; it ends exactly at the retreat waypoint's joints.
+        """
+        path, leave = release.withdraw[0], release.leave
+        retreat = release.retreat
+        for k in range(SLOWDOWNS + 1):
+            if k:
+                try:
+                    retreat = self._retreat_segment(
+                        path, leave, release.retreat_end, scaled(self.limits, SLOWER**k)
+                    )
+                except TrajectoryError:
+                    return None  # the withdraw leaves too fast for a retreat this slow
+            sampled = self._carry_samples(retreat, path.joints[-1], None)
+            if sampled is not None:
+                sampled[0][-1] = release.retreat_end
+                return sampled
+        return None
 
     def _pieces(
         self,
@@ -1337,12 +1418,12 @@ class FetchPlanner:
         )
 
     def _fixed_samples(self, candidate: Candidate, entry: float) -> tuple:
-        """Sampled approach, lift, carry, place and retreat (cached per entry speed).
+        """Sampled approach, lift, carry, place, withdraw and retreat (cached per entry speed).
 
-        The lines as the candidate timed them. The approach and retreat (both ending at rest)
-        are slowed (by SLOWER) until their samples keep every joint limit; the lift and place
-        lines keep the speeds the carry blends at, and fail (TrajectoryError: the planner
-        takes its next candidate) if they break one.
+        The lines as the candidate timed them. The approach (ending at rest) is slowed (by
+        SLOWER) until its samples keep every joint limit; the lift, place and withdraw lines
+        keep the speeds the carry and the retreat blend at, and fail (TrajectoryError: the
+        planner takes its next candidate) if they break one.
         """
         if entry not in candidate.samples:
             period = self.workcell.sample_period
@@ -1351,12 +1432,10 @@ class FetchPlanner:
             for i, (path, pieces, timing) in enumerate(
                 zip(candidate.paths, candidate.pieces, timings)
             ):
-                retimed = i in (0, 3)
-                for k in range(SLOWDOWNS if retimed else 1):
+                for k in range(SLOWDOWNS if i == 0 else 1):
                     if k:
-                        start = entry if i == 0 else 0.0
                         timing = time_path(
-                            path, list(pieces), self.limits, period, start, SLOWER**k
+                            path, list(pieces), self.limits, period, entry, SLOWER**k
                         )
                     samples = sample_path(path, timing, period)[1:]
                     if within_joint_limits(samples, self.limits, period):
@@ -1366,6 +1445,7 @@ class FetchPlanner:
                 sampled.append(samples)
                 if i == 1:
                     sampled.append(candidate.carry)
+            sampled.append(candidate.retreat)
             candidate.samples[entry] = tuple(sampled)
         return candidate.samples[entry]
 
@@ -1413,7 +1493,7 @@ class FetchPlanner:
         marks = {'pre_grasp': count - 1}
         gripper = self.workcell.gripper
         dwells = (gripper.closing_time, self.destinations[destination].dwell)
-        names = ('grasp', 'lift', 'carry', 'release', 'retreat')
+        names = CARTESIAN_WAYPOINTS[1:]
         for (q, v, a), name in zip(fixed, names):
             parts.append((q + shift, v, a))
             count += len(q)
@@ -1556,7 +1636,7 @@ class FetchPlanner:
         Joint limits (check_limits); a grasp and a release; each waypoint's sample equal to
         its joints; and by forward kinematics at every sample (`_check_samples`): the tool
         within 1 mm and 1 degree of every Cartesian waypoint; the approach, lift, place and
-        retreat within 2 mm of their straight lines; the tool pointing down within
+        withdraw within 2 mm of their straight lines; the tool pointing down within
         safety.max_tilt_deg from the grasp to the release (the carried part upright); the
         tool, and every corner of the carried part, no faster than the person's max_speed
         inside the person's zone.
@@ -1601,11 +1681,13 @@ class FetchPlanner:
             ('pre_grasp', 'grasp'),
             ('grasp', 'lift'),
             ('carry', 'release'),
-            ('release', 'retreat'),
+            ('release', 'withdrawn'),
         ):
             if start in inside and end in inside:
                 a, b = inside[start].index - first, inside[end].index - first
-                off = line_distance(tools[a : b + 1, :3, 3], inside[start].pose, inside[end].pose)
+                off = segment_distance(
+                    tools[a : b + 1, :3, 3], inside[start].pose[:3, 3], inside[end].pose[:3, 3]
+                )
                 if off.max() > LINE_TOLERANCE:
                     k = first + a + int(np.argmax(off))
                     raise PlanningError(
@@ -1820,6 +1902,33 @@ def line_poses(starts: np.ndarray, ends: np.ndarray) -> tuple:
     return s, poses
 
 
+def retreat_poses(releases: np.ndarray, rise: float, offset: np.ndarray) -> tuple:
+    """Knots of the withdraw and the line on to the retreat waypoint: s (K,), poses (C, K, 4, 4).
+
+    From the releases (C, 4, 4; at one position) straight up by rise (the withdraw: the open
+    hand slides off the part just put down), then straight to the releases moved by offset
+    (the retreat waypoint), at the releases' rotations; knots at most KNOT_SPACING apart, one
+    where the withdraw ends (index `withdraw_knots(rise) - 1`); s: arc lengths along both.
+    """
+    start = releases[0, :3, 3]
+    withdrawn = start + np.array([0.0, 0.0, rise])
+    up = np.linspace(0.0, rise, withdraw_knots(rise))
+    way = start + offset - withdrawn
+    length = float(np.linalg.norm(way))
+    on = np.linspace(0.0, length, max(2, math.ceil(length / KNOT_SPACING) + 1))[1:]
+    points = np.concatenate(
+        [start + up[:, None] * np.array([0.0, 0.0, 1.0]), withdrawn + on[:, None] / length * way]
+    )
+    poses = np.repeat(releases[:, None], len(points), axis=1)
+    poses[..., :3, 3] = points[None]
+    return np.concatenate([up, rise + on]), poses
+
+
+def withdraw_knots(rise: float) -> int:
+    """Knots of a withdraw of rise (m), both ends included."""
+    return max(2, math.ceil(rise / KNOT_SPACING) + 1)
+
+
 def follow_lines(arm, lines: Sequence, starts: np.ndarray, settings) -> tuple:
     """Dense IK along several sets of lines from the same starts, in one batch.
 
@@ -1953,9 +2062,8 @@ def part_hull(corners: np.ndarray) -> np.ndarray:
     return np.array([[x, y, z] for x, y in ring for z in levels] + [[0.0, 0.0, 0.0]])
 
 
-def line_distance(points: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """Distances (n,) of points (n, 3) from the segment between two poses' positions (m)."""
-    a, b = start[:3, 3], end[:3, 3]
+def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances (n,) of points (n, 3) from the segment from a to b (3,) (m)."""
     along = np.clip((points - a) @ (b - a) / max(float((b - a) @ (b - a)), 1e-12), 0.0, 1.0)
     return np.linalg.norm(points - (a + along[:, None] * (b - a)), axis=-1)
 

@@ -71,11 +71,15 @@ class TrayMotion:
 
 @dataclass(frozen=True)
 class Gripper:
-    """Finger angles (rad) open and closed, and the time (s) to close (and to open)."""
+    """Finger angles (rad) open and closed, the time (s) to close (and to open), withdraw.
+
+    withdraw (m): how far above a released part's top the open hand rises straight up first.
+    """
 
     open: float
     closed: float
     closing_time: float
+    withdraw: float
 
 
 @dataclass(frozen=True)
@@ -270,7 +274,7 @@ def _tray(data) -> tuple:
 
 def _gripper(data) -> Gripper:
     """Finger angles and closing time from the gripper's YAML mapping."""
-    entry = _mapping(data, 'gripper', required=('open', 'closed', 'closing_time'))
+    entry = _mapping(data, 'gripper', required=('open', 'closed', 'closing_time', 'withdraw'))
     angles = {}
     for key in ('open', 'closed'):
         angles[key] = _number(entry[key], f'gripper.{key}')
@@ -283,6 +287,7 @@ def _gripper(data) -> Gripper:
         open=angles['open'],
         closed=angles['closed'],
         closing_time=_number(entry['closing_time'], 'gripper.closing_time', positive=True),
+        withdraw=_number(entry['withdraw'], 'gripper.withdraw', positive=True),
     )
 
 

@@ -170,6 +170,17 @@ def test_unreadable_or_wrong_urdf_is_refused(tmp_path, shelf_planner):
         CollisionChecker(shelf_planner.arm, shelf_planner.workcell, urdf=str(other))
 
 
+def test_the_withdraw_must_lift_the_open_fingers_clear_of_the_part(shelf_planner):
+    cell = shelf_planner.workcell
+    checker = CollisionChecker(shelf_planner.arm, cell, 'shelf_game')
+    depth = checker.hand_depth(np.asarray(cell.home)[None])
+    assert 0.010 < depth < 0.020  # the open fingertips, about 14 mm beyond the tool
+    assert cell.gripper.withdraw >= depth + checker.clearance
+    short = dataclasses.replace(cell.gripper, withdraw=depth + checker.clearance - 1e-3)
+    with pytest.raises(WorkcellError, match='gripper.withdraw .* open hand'):
+        CollisionChecker(shelf_planner.arm, dataclasses.replace(cell, gripper=short))
+
+
 # --- the bounds ---------------------------------------------------------------------------
 
 
@@ -353,6 +364,34 @@ def test_the_part_is_exempt_from_its_support_only_while_it_leaves_it(checker, fe
     assert (fetch.waypoint('pre_grasp').index, lift, 0.0) in tip  # may come close, not touch
     assert ('j2n6s300_link_base', 'table') not in by_label  # mounted on it
     assert ('carried short_column', 'j2n6s300_link_6') not in by_label  # holding it
+
+
+def test_the_part_put_down_is_an_obstacle_to_the_hand_from_the_withdraws_end(
+    shelf_planner, checker
+):
+    fetch = shelf_planner.plan('long_column', slot=0, destination='tray_2')
+    bodies, _, pairs = checker.scene(fetch)
+    by_label = {(bodies[a].label, bodies[b].label): seg for a, b, _, seg in pairs}
+    release, withdrawn = fetch.waypoint('release').index, fetch.waypoint('withdrawn').index
+    end, c = len(fetch.times) - 1, checker.clearance
+    placed = bodies[[b.label for b in bodies].index('long_column put down')]
+    spec = shelf_planner.parts['long_column']
+    below = spec.grasp_height - spec.size[2] / 2  # the column's centre below the grasp point
+    centre = fetch.waypoint('release').pose[:3, 3] - [0.0, 0.0, below]
+    assert np.allclose(placed.offset[:3, 3], centre, atol=1e-3)  # standing where released
+    assert np.allclose(placed.shape.dimensions, spec.size)
+    assert by_label[('j2n6s300_link_finger_tip_1', 'long_column put down')] == [
+        (withdrawn, end, c)
+    ]
+    assert by_label[('j2n6s300_link_4', 'long_column put down')] == [(release, end, c)]
+    assert checker(fetch) is None  # the open hand rises off the column's top
+    assert_verdict_of_brute_force(checker, fetch)
+    # the hand going back down onto the column after the withdraw is caught
+    back = fetch.positions.copy()
+    back[-20:] = fetch.positions[release]
+    with pytest.raises(CollisionError, match='long_column put down') as caught:
+        checker(dataclasses.replace(fetch, positions=back))
+    assert caught.value.time >= fetch.times[withdrawn]
 
 
 def test_stats_say_not_every_sample_was_checked(checker, fetch):

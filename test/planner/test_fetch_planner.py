@@ -140,6 +140,32 @@ def test_tray_destination_puts_the_part_down_at_the_slot(planner, fresh):
         assert retreat[2, 3] > tool[2, 3]
 
 
+def test_after_a_release_the_hand_rises_straight_off_the_part_then_retreats(planner, fresh):
+    withdraw = planner.workcell.gripper.withdraw
+    for part, destination in (('long_column', 'handover'), ('shelf', 'tray_1')):
+        trajectory = planner.plan(part, slot=0, destination=destination)
+        spec = planner.parts[part]
+        release, withdrawn = trajectory.waypoint('release'), trajectory.waypoint('withdrawn')
+        top = spec.size[2] - spec.grasp_height  # the part's top above the grasp point
+        rise = withdrawn.pose[:3, 3] - release.pose[:3, 3]
+        assert np.allclose(rise, [0.0, 0.0, max(top, 0.0) + withdraw])
+        tools = kinematics.forward(planner.arm, trajectory.positions)
+        up = tools[release.index : withdrawn.index + 1, :3, 3] - release.pose[:3, 3]
+        assert np.abs(up[:, :2]).max() <= 2e-3  # straight up: the fingers do not drag it
+        assert np.all(np.diff(up[:, 2]) >= -1e-6)
+        speed = np.abs(trajectory.velocities).max(axis=1)
+        assert speed[withdrawn.index] > 1e-3  # passed moving, into the retreat
+        retreat = trajectory.waypoint('retreat')
+        assert np.allclose(tools[-1, :3, 3], release.pose[:3, 3] + planner.destinations[
+            destination
+        ].retreat, atol=1e-3)
+        assert retreat.index == len(trajectory.times) - 1
+    bent = trajectory.positions.copy()
+    bent[release.index + 1 : withdrawn.index, 0] += 0.02  # joint 1 swings the hand aside
+    with pytest.raises(PlanningError, match='release to withdrawn leaves its line'):
+        planner.validate(dataclasses.replace(trajectory, positions=bent))
+
+
 def test_unknown_destination_names_the_valid_ones(planner, fresh):
     with pytest.raises(PlanningError, match="unknown destination 'table'.*handover, tray_1"):
         planner.plan('shelf', destination='table')
@@ -532,6 +558,8 @@ def test_unreachable_slot_fails_at_load_naming_it(tmp_path):
         ),
         (lambda d: d['tasks']['bookcase']['connector'].pop('size'), 'connector lacks size'),
         (lambda d: d['gripper'].update(closed=2.0), 'gripper.closed must lie within'),
+        (lambda d: d['gripper'].pop('withdraw'), 'gripper lacks withdraw'),
+        (lambda d: d['gripper'].update(withdraw=-0.01), 'gripper.withdraw must be positive'),
         (lambda d: d['handover'].update(dwell=0.5), 'shorter than gripper.closing_time'),
         (lambda d: d['tray'].update(approach=[0, 0, 0]), 'tray.approach must not be zero'),
         (lambda d: d.update(grasp_dwell=0.1), 'unknown keys: grasp_dwell'),
