@@ -44,8 +44,7 @@ gripper:                      # j2n6s300_joint_finger_1..3, rad (kinova-ros xacr
                               # part is an obstacle like any other. The open fingers of the
                               # collision model reach 13.8 mm below the tool, so at least that
                               # plus safety.clearance: 23.8 mm (the collision checker refuses a
-                              # workcell with less). At 0.030 the shelf game's simulated saving
-                              # was 0.3 %, at 0.025 0.6 %
+                              # workcell with less); each mm more lengthens every fetch
 
 ik:
   position_tolerance: 1.0e-4  # m
@@ -77,10 +76,12 @@ handover:                     # tool pose where the person takes the part
                                 # shelves over 10 s). Within 0.02 m of it in x and y and 0.01 m
                                 # in z the same; at z -0.08 or -0.12 some parts' nearest carry
                                 # waypoints fail and they are carried around (up to 13 s)
-  retreat: [-0.12, -0.12, 0.10]  # retreat waypoint = handover + retreat: back, up and towards the
-                                # storage, just out of the person's zone, where the next fetch (or the
-                                # way home) starts (straight back made chained fetches ~1 s slower);
-                                # reached from the withdraw (gripper.withdraw) by a joint segment
+  retreat: [-0.12, -0.12, 0.10]  # after the withdraw (gripper.withdraw) the hand heads this way:
+                                # back, up and towards the storage (straight back made chained
+                                # fetches ~1 s slower), and stops where the tool is just out of the
+                                # person zones (the retreat waypoint, where the next fetch or the
+                                # way home starts); the configured point itself, 0.20 m from the
+                                # release, lies inside the handover's zone
   dwell: 1.0                    # s at rest at the handover (the fingers open meanwhile)
 
 tray:                         # staging tray: parts placed ahead of need, within the person's reach
@@ -88,10 +89,11 @@ tray:                         # staging tray: parts placed ahead of need, within
   # the slot position, the slot's yaw); requested fetches still go to the handover.
   approach: [-0.15, 0.0, 0.15]  # carry waypoint = release + approach: put down from above and
                                 # behind, lengthened until the part is outside the person's zone
-  retreat: [-0.12, -0.12, 0.12]  # retreat waypoint = release + retreat: out of the person's zone,
-                                # towards the storage, as at the handover but 0.02 m higher: from
-                                # the withdraw above a long column on tray_1 (0.08 m up, at the
-                                # arm's reach) the line to 0.10 m folds the wrist (joint 5 at 0)
+  retreat: [-0.12, -0.12, 0.10]  # as at the handover. Ending just out of the zones, rather than at
+                                # release + retreat after the withdraw, the shelf game's simulated
+                                # saving went from 0.6 % to 2.2 %, the bookcase's from 2.7 % to
+                                # 2.9 %. (Towards release + retreat, a line from the withdraw
+                                # above a long column on tray_1 folded the wrist.)
   # The parts on the tray are obstacles to every fetch. The slots are 0.20 m apart so that a
   # board put down between two others keeps the clearance with its open fingertips (21 mm past
   # the board's edge): with every other slot holding one part type, 9 of 150 fetches are

@@ -29,7 +29,10 @@ Motion pieces, each blended into the next without stopping except at the rests:
 - retreat (withdrawn -> retreat): a ruckig joint-space segment from the withdraw's end at its
   blend speed to the retreat waypoint at rest (its joints from dense IK along the line from
   the withdraw's end, for the IK branch), slowed near the person like the carry, else with
-  the limits scaled down.
+  the limits scaled down. The retreat waypoint is the first point from the withdraw's end in
+  the destination's retreat direction where the tool is outside every person zone by
+  ZONE_MARGIN, at least MIN_RETREAT on (`_retreat_way`), so that the next fetch starts out of
+  the zones.
 The carry waypoint is the nearest point, along the configured approach direction or a few
 around it, where the carried part (its corners' cylinder about the tool axis) is outside
 every person zone (safety.person_zone around the handover and every tray slot); for a tray
@@ -131,6 +134,8 @@ MAX_PAIRS = 12
 #: except the first batch: only the lines the destination keeps (1 or PLACE_LINES), as those
 #: often serve (the columns' first line does: six lines at once were 1.7 times the IK work).
 FOLLOW_ROWS = 128
+#: Shortest retreat from the withdraw's end (m): a segment to blend the withdraw into.
+MIN_RETREAT = 0.04
 #: Margin (m) by which the carry waypoint keeps the part outside the person zones.
 ZONE_MARGIN = 0.02
 #: Longest place line (m) searched for a carry waypoint outside the person zones, and the
@@ -369,7 +374,8 @@ class Destination:
 
     base: whether point is where the part's base goes (the tool is then the part's grasp
     height above it) or the tool's own point. approach: carry waypoint = release + approach;
-    retreat: retreat waypoint = release + retreat; dwell: time at rest at the release.
+    retreat: the direction of the retreat from the withdraw's end, which ends where the tool
+    is just outside the person zones (`_retreat_way`); dwell: time at rest at the release.
     """
 
     name: str
@@ -656,7 +662,9 @@ class FetchPlanner:
         corners = part_corners(part, slot, grasps)
         speed = SPEED_MARGIN * self.workcell.safety.person_max_speed
         rise = max(part.size[2] - part.grasp_height, 0.0) + self.workcell.gripper.withdraw
-        s_retreat, retreat_targets = retreat_poses(releases, rise, destination.retreat)
+        withdrawn_point = point + np.array([0.0, 0.0, rise])
+        way = self._retreat_way(withdrawn_point, destination.retreat)
+        s_retreat, retreat_targets = retreat_poses(releases, rise, way)
         withdrawn = withdraw_knots(rise)  # knots of the withdraw
         nearest = (
             self._outside_zones(point, part_hull(corners), destination.approach)
@@ -805,6 +813,24 @@ class FetchPlanner:
             )
         return [offset for _, _, offset in sorted(offsets, key=lambda o: o[:2])]
 
+    def _retreat_way(self, start: np.ndarray, towards: np.ndarray) -> np.ndarray:
+        """The retreat (m) from start (the withdraw's end) in the direction of towards (3,).
+
+        The shortest, MIN_RETREAT at least (in steps of KNOT_SPACING / 4), whose end keeps the
+        tool ZONE_MARGIN outside every person zone, where the next fetch starts; PlanningError
+        if none within MAX_APPROACH does.
+        """
+        direction = towards / np.linalg.norm(towards)
+        lengths = np.arange(MIN_RETREAT, MAX_APPROACH, KNOT_SPACING / 4)
+        distance = np.linalg.norm(start + lengths[:, None, None] * direction - self.zones, axis=-1)
+        clear = (distance >= self.workcell.safety.person_radius + ZONE_MARGIN).all(axis=1)
+        if not clear.any():
+            raise PlanningError(
+                f'no retreat waypoint within {MAX_APPROACH} m of {start.round(3).tolist()} '
+                'is outside the person zones'
+            )
+        return lengths[int(np.argmax(clear))] * direction
+
     def _carried_speeds(self, positions: np.ndarray, corners) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
 
@@ -920,7 +946,8 @@ class FetchPlanner:
         when its chain leaves the joint limits, a line or the carry cannot be timed, or the
         carry tilts the part too far (at TILT_SAMPLES samples). The lower bound of its
         duration per entry speed: its lines' bounds (`PathTimer.bound`), the dwells, and the
-        carry's at full limits (slowing it only makes it longer; a period less for sampling).
+        carry's and the retreat's at full limits (slowing them only makes them longer; a
+        period less each for sampling).
         """
         if grasp.lift_timing is None or release.timings is None or not grasp.approach_timings:
             return None
@@ -1636,7 +1663,8 @@ class FetchPlanner:
         Joint limits (check_limits); a grasp and a release; each waypoint's sample equal to
         its joints; and by forward kinematics at every sample (`_check_samples`): the tool
         within 1 mm and 1 degree of every Cartesian waypoint; the approach, lift, place and
-        withdraw within 2 mm of their straight lines; the tool pointing down within
+        withdraw within 2 mm of their straight lines, the withdraw within 1 degree of the
+        release's orientation (the open fingers around the part); the tool pointing down within
         safety.max_tilt_deg from the grasp to the release (the carried part upright); the
         tool, and every corner of the carried part, no faster than the person's max_speed
         inside the person's zone.
@@ -1694,6 +1722,15 @@ class FetchPlanner:
                         f'invalid trajectory: {start} to {end} leaves its line by '
                         f'{off.max() * 1e3:.2f} mm at t={trajectory.times[k]:.2f} s'
                     )
+        if 'release' in inside and 'withdrawn' in inside:  # the open hand must not turn on it
+            a, b = inside['release'].index - first, inside['withdrawn'].index - first
+            turned = kinematics.pose_errors(tools[a : b + 1], inside['release'].pose)[1]
+            if turned.max() > ROTATION_TOLERANCE:
+                k = first + a + int(np.argmax(turned))
+                raise PlanningError(
+                    f'invalid trajectory: the hand turns {math.degrees(turned.max()):.2f} deg '
+                    f'as it withdraws, at t={trajectory.times[k]:.2f} s'
+                )
         self._check_zone_speed(trajectory, tools[:, None, :3, 3], 'tool', offset=first)
         if 'grasp' not in inside or 'release' not in inside:
             return
@@ -1902,18 +1939,17 @@ def line_poses(starts: np.ndarray, ends: np.ndarray) -> tuple:
     return s, poses
 
 
-def retreat_poses(releases: np.ndarray, rise: float, offset: np.ndarray) -> tuple:
+def retreat_poses(releases: np.ndarray, rise: float, way: np.ndarray) -> tuple:
     """Knots of the withdraw and the line on to the retreat waypoint: s (K,), poses (C, K, 4, 4).
 
     From the releases (C, 4, 4; at one position) straight up by rise (the withdraw: the open
-    hand slides off the part just put down), then straight to the releases moved by offset
-    (the retreat waypoint), at the releases' rotations; knots at most KNOT_SPACING apart, one
+    hand slides off the part just put down), then straight on by way (to the retreat
+    waypoint), at the releases' rotations; knots at most KNOT_SPACING apart, one
     where the withdraw ends (index `withdraw_knots(rise) - 1`); s: arc lengths along both.
     """
     start = releases[0, :3, 3]
     withdrawn = start + np.array([0.0, 0.0, rise])
     up = np.linspace(0.0, rise, withdraw_knots(rise))
-    way = start + offset - withdrawn
     length = float(np.linalg.norm(way))
     on = np.linspace(0.0, length, max(2, math.ceil(length / KNOT_SPACING) + 1))[1:]
     points = np.concatenate(

@@ -126,7 +126,11 @@ def segment(
 
 
 def _calculate(parameters: ruckig.InputParameter, dofs: int, period: float) -> ruckig.Trajectory:
-    """Run ruckig offline on parameters; TrajectoryError unless it succeeds."""
+    """Run ruckig offline on parameters; TrajectoryError unless it succeeds.
+
+    A start beyond a limit (ruckig's braking pre-profile, which the sampling does not follow)
+    is a failure too.
+    """
     result_segment = ruckig.Trajectory(dofs)
     try:
         result = ruckig.Ruckig(dofs, period).calculate(parameters, result_segment)
@@ -134,6 +138,8 @@ def _calculate(parameters: ruckig.InputParameter, dofs: int, period: float) -> r
         raise TrajectoryError(f'ruckig rejected the segment: {str(exc).strip()}') from None
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise TrajectoryError(f'ruckig failed on the segment: {result}')
+    if any(p.brake.duration > 0.0 or p.accel.duration > 0.0 for p in result_segment.profiles[0]):
+        raise TrajectoryError('ruckig braked first: the segment starts beyond a limit')
     return result_segment
 
 
@@ -149,11 +155,10 @@ def sample_segment(computed: ruckig.Trajectory, period: float) -> tuple:
 
 
 def sample_profile(profile, times: np.ndarray) -> tuple:
-    """Position, velocity and acceleration of one joint's profile at times (s)."""
-    if profile.brake.duration > 0.0 or profile.accel.duration > 0.0:
-        raise TrajectoryError(
-            'ruckig returned a braking pre-profile: the segment starts beyond a limit'
-        )
+    """Position, velocity and acceleration of one joint's profile at times (s).
+
+    Its seven phases only: `_calculate` refuses a profile with a braking pre-profile.
+    """
     phase_ends = np.cumsum(profile.t)
     phase = np.minimum(np.searchsorted(phase_ends, times, side='right'), len(profile.t) - 1)
     tau = times - (phase_ends[phase] - np.asarray(profile.t)[phase])

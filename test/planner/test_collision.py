@@ -384,6 +384,11 @@ def test_the_part_put_down_is_an_obstacle_to_the_hand_from_the_withdraws_end(
         (withdrawn, end, c)
     ]
     assert by_label[('j2n6s300_link_4', 'long_column put down')] == [(release, end, c)]
+    shelf = shelf_planner.plan('shelf', slot=0, destination='tray_1')
+    bodies = checker.scene(shelf)[0]
+    board = bodies[[b.label for b in bodies].index('shelf put down')]
+    size = shelf_planner.parts['shelf'].size  # x along the yaw of 90 degrees: base y
+    assert np.allclose(board.shape.dimensions, [size[1], size[0], size[2]])
     assert checker(fetch) is None  # the open hand rises off the column's top
     assert_verdict_of_brute_force(checker, fetch)
     # the hand going back down onto the column after the withdraw is caught

@@ -18,6 +18,9 @@ from assembly_assist.planner.collision import CollisionChecker, CollisionError
 from assembly_assist.planner.fetch_planner import (
     CARTESIAN_WAYPOINTS,
     CHECKED_TRIES,
+    KNOT_SPACING,
+    MIN_RETREAT,
+    ZONE_MARGIN,
     FetchPlanner,
     PlanningError,
     carry_estimate,
@@ -155,15 +158,36 @@ def test_after_a_release_the_hand_rises_straight_off_the_part_then_retreats(plan
         assert np.all(np.diff(up[:, 2]) >= -1e-6)
         speed = np.abs(trajectory.velocities).max(axis=1)
         assert speed[withdrawn.index] > 1e-3  # passed moving, into the retreat
-        retreat = trajectory.waypoint('retreat')
-        assert np.allclose(tools[-1, :3, 3], release.pose[:3, 3] + planner.destinations[
-            destination
-        ].retreat, atol=1e-3)
-        assert retreat.index == len(trajectory.times) - 1
+        assert trajectory.waypoint('retreat').index == len(trajectory.times) - 1
     bent = trajectory.positions.copy()
     bent[release.index + 1 : withdrawn.index, 0] += 0.02  # joint 1 swings the hand aside
     with pytest.raises(PlanningError, match='release to withdrawn leaves its line'):
         planner.validate(dataclasses.replace(trajectory, positions=bent))
+    twisted = trajectory.positions.copy()
+    twisted[release.index + 1 : withdrawn.index, 5] += 0.1  # joint 6 turns the open hand
+    with pytest.raises(PlanningError, match='the hand turns .* as it withdraws'):
+        planner.validate(dataclasses.replace(trajectory, positions=twisted))
+
+
+def test_the_retreat_heads_for_its_waypoint_and_stops_just_out_of_the_zones(planner, fresh):
+    clear = planner.workcell.safety.person_radius + ZONE_MARGIN
+    lengths = {}
+    fetches = (('shelf', 'handover'), ('shelf', 'tray_2'), ('long_column', 'tray_1'))
+    for part, destination in fetches:
+        trajectory = planner.plan(part, slot=0, destination=destination)
+        end = kinematics.forward(planner.arm, trajectory.positions[-1])[:3, 3]
+        way = end - trajectory.waypoint('withdrawn').pose[:3, 3]
+        towards = planner.destinations[destination].retreat  # the configured direction
+        assert np.allclose(np.cross(way, towards), 0.0, atol=1e-5) and way @ towards > 0.0
+        assert np.linalg.norm(end - planner.zones, axis=1).min() >= clear - 1e-3  # outside
+        lengths[part, destination] = length = float(np.linalg.norm(way))
+        if length > MIN_RETREAT + 1e-3:  # a step shorter would stop in a zone
+            back = end - KNOT_SPACING / 4 * way / length
+            assert np.linalg.norm(back - planner.zones, axis=1).min() < clear
+    # above a long column on the tray the hand is out of the zones once withdrawn; above the
+    # handover it is deep in its zone
+    assert lengths['long_column', 'tray_1'] == pytest.approx(MIN_RETREAT, abs=1e-3)
+    assert lengths['shelf', 'handover'] > MIN_RETREAT + 0.1
 
 
 def test_unknown_destination_names_the_valid_ones(planner, fresh):

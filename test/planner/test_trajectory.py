@@ -149,6 +149,14 @@ def test_ruckig_rejects_nan_with_a_trajectory_error():
         rest_to_rest(np.full(6, np.nan), np.zeros(6), LIMITS, PERIOD)
 
 
+def test_a_segment_starting_beyond_its_limits_is_refused():
+    moving = 0.9 * LIMITS.velocity  # within the limits: blended out of, no braking
+    assert segment(np.zeros(6), np.ones(6), LIMITS, PERIOD, current_velocity=moving).duration > 0
+    slower = dataclasses.replace(LIMITS, velocity=0.5 * LIMITS.velocity)
+    with pytest.raises(TrajectoryError, match='beyond a limit'):
+        segment(np.zeros(6), np.ones(6), slower, PERIOD, current_velocity=moving)
+
+
 def test_slowed_segment_keeps_the_curve_and_the_end_states():
     start, goal = np.zeros(6), np.array([1.0, -0.8, 0.6, 1.5, -1.2, 0.9])
     moving = np.array([0.1, -0.05, 0.02, 0.1, -0.1, 0.05])
