@@ -260,7 +260,8 @@ class ReleaseSide(NamedTuple):
     leave: leaving the withdraw (m/s); timings: their PathTimers (as GraspSide's), None if
     either cannot be timed; retreat_end: the joints at the retreat waypoint; retreat: the
     retreat segment from the withdraw's end at full limits (a ruckig Trajectory), None if
-    timings is.
+    timings is; memo: {'retreat': the retreat as sampled (`_retreat_samples`)} once needed,
+    for every grasp branch paired with it.
     """
 
     place: tuple
@@ -270,6 +271,7 @@ class ReleaseSide(NamedTuple):
     timings: tuple | None
     retreat_end: np.ndarray
     retreat: object
+    memo: dict
 
 
 @dataclass(frozen=True, eq=False)
@@ -924,7 +926,7 @@ class FetchPlanner:
             retreat = self._retreat_segment(withdraw[0], leave, retreat_end, self.limits)
         except TrajectoryError:
             timings = retreat = None
-        return ReleaseSide(place, withdraw, enter, leave, timings, retreat_end, retreat)
+        return ReleaseSide(place, withdraw, enter, leave, timings, retreat_end, retreat, {})
 
     def _retreat_segment(self, withdraw: JointPath, leave: float, end, limits: Limits):
         """The retreat: a ruckig segment from the withdraw's end at leave (m/s) to end, at rest."""
@@ -1059,8 +1061,15 @@ class FetchPlanner:
         """The sampled retreat segment, slowed near the person like a carry, or None.
 
         With the limits scaled down (SLOWER each time) when slowing it near the person alone
-        breaks a joint limit; it ends exactly at the retreat waypoint's joints.
+        breaks a joint limit; it ends exactly at the retreat waypoint's joints. Kept in
+        release.memo.
         """
+        if 'retreat' not in release.memo:
+            release.memo['retreat'] = self._sampled_retreat(release)
+        return release.memo['retreat']
+
+    def _sampled_retreat(self, release: ReleaseSide):
+        """`_retreat_samples`, worked out."""
         path, leave = release.withdraw[0], release.leave
         retreat = release.retreat
         for k in range(SLOWDOWNS + 1):
