@@ -446,7 +446,7 @@ class FetchPlanner:
             slot.name: self._tray_slot(slot) for slot in workcell.tray
         }
         self.grasps = {}
-        self.releases = {}  # SharedRelease per (task, part, slot yaw, destination, rotations)
+        self.releases = {}  # SharedRelease per (task, part, slot yaw, destination)
         self.cache = {}
         self.next_slot = {name: 0 for name in self.parts}
         for task, parts in workcell.tasks.items():
