@@ -96,8 +96,9 @@ tray:                         # staging tray: parts placed ahead of need, within
                                 # above a long column on tray_1 folded the wrist.)
   # The parts on the tray are obstacles to every fetch. The slots are 0.20 m apart so that a
   # board put down between two others keeps the clearance with its open fingertips (21 mm past
-  # the board's edge): with every other slot holding one part type, 9 of 150 fetches are
-  # refused, against 36 at 0.16 m and 37 at 0.18 m (with the nearest slot at y = 0.00, a long
+  # the board's edge): with every other slot holding one part type, 9 of 150 fetches were
+  # refused (12 since the withdraw: all of the shelf game, a column on tray_3), against 36 at
+  # 0.16 m and 37 at 0.18 m (with the nearest slot at y = 0.00, a long
   # board's fetch to it after the handover is refused too). The scheduler fills the slots in
   # this order, so the farthest from the storage comes first: a carry to a farther slot passes
   # over the nearer ones, and a 0.30 m column standing on the nearest refused the fetches to
