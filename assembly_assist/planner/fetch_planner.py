@@ -170,7 +170,7 @@ IK_ROTATIONS = 4
 BRANCHES = 2
 #: Share of the person's max_speed the planner aims at, against sampling round-off.
 SPEED_MARGIN = 0.95
-#: How far (m) the way home lifts the hand first when the direct and the folded ways collide.
+#: How far (m) the way home moves the hand first when the direct and the folded ways collide.
 HOME_LIFT = 0.15
 #: Times a free segment is slowed down (by trajectory.SLOWER each) to keep the person's speed.
 SLOWDOWNS = 12
@@ -1581,9 +1581,10 @@ class FetchPlanner:
         segments when the start is near the person. A check with a method
         check_free(trajectory, staged) judges it (the collision check, against the staged
         parts too: {tray slot: part type}, None: none). A refused move is tried by way of the
-        arm folded as at home where it is (joint 1 turned last), then with the hand lifted
-        HOME_LIFT first (IK); a refusal of those too (or a way that cannot keep the limits)
-        raises the first refusal's PlanningError.
+        arm folded as at home where it is (joint 1 turned last), then with the hand moved
+        HOME_LIFT first (IK): straight up, then along the tray's retreat direction (back, up
+        and towards the storage); a refusal of those too (or a way that cannot keep the
+        limits) raises the first refusal's PlanningError.
         """
         begin = self._start_state(start)
         placed = self._staged(staged, HANDOVER)
@@ -1593,15 +1594,17 @@ class FetchPlanner:
             """The stops of each way home, in the order tried."""
             yield [home]
             yield [np.concatenate([begin[:1], home[1:]]), home]
-            lifted = kinematics.forward(self.arm, begin)
-            lifted[2, 3] += HOME_LIFT
-            try:
-                up, _ = kinematics.solve_ik(
-                    self.arm, lifted[None], begin, self.restarts, self.workcell.ik
-                )
-            except kinematics.IKError:
-                return
-            yield [up, home]
+            tool = kinematics.forward(self.arm, begin)
+            back = self.workcell.tray_motion.retreat
+            for offset in ([0.0, 0.0, HOME_LIFT], HOME_LIFT * back / np.linalg.norm(back)):
+                moved = translated(tool, np.asarray(offset))
+                try:
+                    first, _ = kinematics.solve_ik(
+                        self.arm, moved[None], begin, self.restarts, self.workcell.ik
+                    )
+                except kinematics.IKError:
+                    continue  # out of reach
+                yield [first, home]
 
         refusal = None
         for stops in ways():

@@ -53,7 +53,11 @@ class PartType:
 
 @dataclass(frozen=True)
 class Handover:
-    """Tool pose (4x4) where the person takes the part, offsets (m) before and after, wait (s)."""
+    """Tool pose (4x4) where the person takes the part, approach and retreat, wait (s).
+
+    approach: the carry waypoint's offset (m) from the pose; retreat: the retreat's direction
+    from the withdraw's end.
+    """
 
     pose: np.ndarray
     approach: np.ndarray
@@ -63,7 +67,11 @@ class Handover:
 
 @dataclass(frozen=True)
 class TrayMotion:
-    """How parts are put on the tray: carry waypoint and retreat offsets (m) from the release."""
+    """How parts are put on the tray: carry waypoint offset (m), retreat direction.
+
+    approach: the carry waypoint's offset from the release; retreat: the retreat's direction
+    from the withdraw's end.
+    """
 
     approach: np.ndarray
     retreat: np.ndarray

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from assembly_assist.io.resources import ARM_URDF, bundled_path
-from assembly_assist.planner import collision, kinematics
+from assembly_assist.planner import collision, fetch_planner, kinematics
 from assembly_assist.planner.collision import CollisionChecker, CollisionError
 from assembly_assist.planner.fetch_planner import FetchPlanner, PlanningError
 from assembly_assist.planner.workcell import Obstacle, WorkcellError
@@ -619,6 +619,30 @@ def test_the_way_home_goes_around_a_staged_column_when_the_direct_one_is_refused
     checker.check_free(way, staged)  # raises if it comes within the clearance
     assert len(way.times) > len(direct.times)
     assert np.allclose(way.positions[-1], home) and np.allclose(way.positions[0], start)
+
+
+def test_the_way_home_backs_out_along_the_retreat_when_the_hand_cannot_rise(shelf_planner):
+    """A long column put down on tray_1 at the arm's reach, another on tray_2: the direct and
+    the folded ways pass the standing one within the clearance, and the hand cannot rise
+    HOME_LIFT straight up; it moves HOME_LIFT back along the tray's retreat direction first."""
+    planner = shelf_planner
+    staged = {'tray_2': 'long_column'}
+    start = planner.plan('long_column', slot=0, destination='tray_1', staged=staged)
+    after = dict(staged, tray_1='long_column')
+    way = planner.plan_home(start.positions[-1], after)
+    planner.checks[0].check_free(way, tuple(after.items()))
+    tool = kinematics.forward(planner.arm, start.positions[-1])[:3, 3]
+    back = planner.workcell.tray_motion.retreat
+    first = tool + fetch_planner.HOME_LIFT * back / np.linalg.norm(back)
+    tools = kinematics.forward(planner.arm, way.positions)[:, :3, 3]
+    rests = np.flatnonzero(np.abs(way.velocities).max(axis=1) < 1e-9)
+    assert np.linalg.norm(tools[rests] - first, axis=1).min() < 1e-3  # stopped there on the way
+    with pytest.raises(kinematics.IKError):  # straight up is out of reach
+        up = kinematics.forward(planner.arm, start.positions[-1])
+        up[2, 3] += fetch_planner.HOME_LIFT
+        kinematics.solve_ik(
+            planner.arm, up[None], start.positions[-1], planner.restarts, planner.workcell.ik
+        )
 
 
 def test_the_free_segment_is_checked_against_staged_parts(shelf_planner):
