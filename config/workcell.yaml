@@ -92,7 +92,7 @@ tray:                         # staging tray: parts placed ahead of need, within
   retreat: [-0.12, -0.12, 0.10]  # as at the handover. Ending just out of the zones, rather than at
                                 # release + retreat after the withdraw, the shelf game's simulated
                                 # saving went from 0.6 % to 2.2 %, the bookcase's from 2.7 % to
-                                # 2.9 %. (Towards release + retreat, a line from the withdraw
+                                # 3.0 %. (Towards release + retreat, a line from the withdraw
                                 # above a long column on tray_1 folded the wrist.)
   # The parts on the tray are obstacles to every fetch. The slots are 0.20 m apart so that a
   # board put down between two others keeps the clearance with its open fingertips (21 mm past
