@@ -666,8 +666,7 @@ class FetchPlanner:
         rise = max(part.size[2] - part.grasp_height, 0.0) + self.workcell.gripper.withdraw
         withdrawn_point = point + np.array([0.0, 0.0, rise])
         way = self._retreat_way(withdrawn_point, destination.retreat)
-        s_retreat, retreat_targets = retreat_poses(releases, rise, way)
-        withdrawn = withdraw_knots(rise)  # knots of the withdraw
+        s_retreat, retreat_targets, withdrawn = retreat_poses(releases, rise, way)
         nearest = (
             self._outside_zones(point, part_hull(corners), destination.approach)
             if shared is None
@@ -797,17 +796,10 @@ class FetchPlanner:
         """
         offsets = []
         lengths = np.arange(float(np.linalg.norm(approach)), MAX_APPROACH, KNOT_SPACING / 2)
-        limit = (self.workcell.safety.person_radius + ZONE_MARGIN) ** 2
         for direction in approach_directions(approach):
-            for first in range(0, len(lengths), ZONE_CHUNK):  # the shortest clear is near
-                chunk = lengths[first : first + ZONE_CHUNK]
-                points = point + chunk[:, None, None] * direction + hull  # (L, M, 3)
-                gaps = points[:, :, None] - self.zones
-                clear = (np.einsum('lmzk,lmzk->lmz', gaps, gaps) >= limit).all(axis=(1, 2))
-                if clear.any():
-                    length = float(chunk[np.argmax(clear)])
-                    offsets.append((length, len(offsets), length * direction))
-                    break
+            length = self._shortest_clear(point, hull, direction, lengths)
+            if length is not None:
+                offsets.append((length, len(offsets), length * direction))
         if not offsets:
             raise PlanningError(
                 f'no carry waypoint within {MAX_APPROACH} m of {point.round(3).tolist()} is '
@@ -824,14 +816,29 @@ class FetchPlanner:
         """
         direction = towards / np.linalg.norm(towards)
         lengths = np.arange(MIN_RETREAT, MAX_APPROACH, KNOT_SPACING / 4)
-        distance = np.linalg.norm(start + lengths[:, None, None] * direction - self.zones, axis=-1)
-        clear = (distance >= self.workcell.safety.person_radius + ZONE_MARGIN).all(axis=1)
-        if not clear.any():
+        length = self._shortest_clear(start, np.zeros((1, 3)), direction, lengths)
+        if length is None:
             raise PlanningError(
                 f'no retreat waypoint within {MAX_APPROACH} m of {start.round(3).tolist()} '
                 'is outside the person zones'
             )
-        return lengths[int(np.argmax(clear))] * direction
+        return length * direction
+
+    def _shortest_clear(self, point, hull, direction, lengths: np.ndarray) -> float | None:
+        """The first of lengths (m) along a unit direction from point whose hull is clear.
+
+        hull: points (M, 3) around the moved point; clear: every one ZONE_MARGIN outside
+        every person zone. None if no length is.
+        """
+        limit = (self.workcell.safety.person_radius + ZONE_MARGIN) ** 2
+        for first in range(0, len(lengths), ZONE_CHUNK):  # the shortest clear is near
+            chunk = lengths[first : first + ZONE_CHUNK]
+            points = point + chunk[:, None, None] * direction + hull  # (L, M, 3)
+            gaps = points[:, :, None] - self.zones
+            clear = (np.einsum('lmzk,lmzk->lmz', gaps, gaps) >= limit).all(axis=(1, 2))
+            if clear.any():
+                return float(chunk[np.argmax(clear)])
+        return None
 
     def _carried_speeds(self, positions: np.ndarray, corners) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.
@@ -1956,25 +1963,14 @@ def retreat_poses(releases: np.ndarray, rise: float, way: np.ndarray) -> tuple:
 
     From the releases (C, 4, 4; at one position) straight up by rise (the withdraw: the open
     hand slides off the part just put down), then straight on by way (to the retreat
-    waypoint), at the releases' rotations; knots at most KNOT_SPACING apart, one
-    where the withdraw ends (index `withdraw_knots(rise) - 1`); s: arc lengths along both.
+    waypoint), as `line_poses`; s: arc lengths along both. Also the knots of the withdraw,
+    both ends included: the last of them is where it ends.
     """
-    start = releases[0, :3, 3]
-    withdrawn = start + np.array([0.0, 0.0, rise])
-    up = np.linspace(0.0, rise, withdraw_knots(rise))
-    length = float(np.linalg.norm(way))
-    on = np.linspace(0.0, length, max(2, math.ceil(length / KNOT_SPACING) + 1))[1:]
-    points = np.concatenate(
-        [start + up[:, None] * np.array([0.0, 0.0, 1.0]), withdrawn + on[:, None] / length * way]
-    )
-    poses = np.repeat(releases[:, None], len(points), axis=1)
-    poses[..., :3, 3] = points[None]
-    return np.concatenate([up, rise + on]), poses
-
-
-def withdraw_knots(rise: float) -> int:
-    """Knots of a withdraw of rise (m), both ends included."""
-    return max(2, math.ceil(rise / KNOT_SPACING) + 1)
+    withdrawn = translated(releases, np.array([0.0, 0.0, rise]))
+    s_up, up = line_poses(releases, withdrawn)
+    s_on, on = line_poses(withdrawn, translated(withdrawn, way))
+    knots = np.concatenate([up, on[:, 1:]], axis=1)
+    return np.concatenate([s_up, rise + s_on[1:]]), knots, len(s_up)
 
 
 def follow_lines(arm, lines: Sequence, starts: np.ndarray, settings) -> tuple:
