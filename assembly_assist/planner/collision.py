@@ -394,19 +394,11 @@ class CollisionChecker:
         self.axes = [next(j for j in self.model.joints if j.name == n) for n in JOINT_NAMES]
         self.axis_directions = np.array([joint.axis for joint in self.axes])
         self.bodies = [self._body(link, link, shape) for link, shape in self.model.shapes]
-        self.obstacles = [
-            _Body(
-                o.name,
-                Shape(o.name, 'box', tuple(o.size), _translation(o.centre)),
-                None,
-                np.zeros(len(JOINT_NAMES)),
-                0,
-                _translation(o.centre),
-            )
-            for o in workcell.safety.obstacles_of(self.task)
-        ]
+        obstacles = workcell.safety.obstacles_of(self.task)
+        boxes = [_fixed_box(o.name, o.centre, o.size) for o in obstacles]
+        self.obstacles = [body for body, _ in boxes]
+        self.obstacle_objects = [found for _, found in boxes]
         self.objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.bodies]
-        self.obstacle_objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.obstacles]
         self.tray = {slot.name: slot for slot in workcell.tray}
         self._staged = {}  # (tray slot, part type): its obstacle body and FCL object
         self.moving = [i for i, body in enumerate(self.bodies) if body.reach.any()]
@@ -535,12 +527,10 @@ class CollisionChecker:
         # fingers from the withdraw's end: until then they slide straight up off it), as the
         # box that holds it in the base frame (exact at a release's quarter-turn yaws)
         placed = self._poses([carried], q[[release]])[0, 0]
-        name = f'{trajectory.part} put down'
         size = np.abs(placed[:3, :3]) @ np.array(carried.shape.dimensions)
-        centre = _translation(placed[:3, 3])
-        shape = Shape(name, 'box', tuple(size), centre)
-        bodies.append(_Body(name, shape, None, np.zeros(len(JOINT_NAMES)), 0, centre))
-        objects.append(fcl.CollisionObject(shape.geometry()))
+        body, found = _fixed_box(f'{trajectory.part} put down', placed[:3, 3], size)
+        bodies.append(body)
+        objects.append(found)
         for i in self.moving:
             since = leaving if self.bodies[i].link in HOLDING_LINKS else release
             pairs.append((i, len(bodies) - 1, True, [(since, end, c)]))
@@ -581,11 +571,11 @@ class CollisionChecker:
                     )
                 spec, place = self.parts[part], self.tray[slot]
                 turn = np.abs(_turn(np.array([0.0, 0.0, 1.0]), np.array([place.yaw]))[0, :3, :3])
-                centre = _translation(place.position + np.array([0.0, 0.0, spec.size[2] / 2.0]))
-                name = f'{part} staged on {slot}'
-                shape = Shape(name, 'box', tuple(turn @ spec.size), centre)
-                body = _Body(name, shape, None, np.zeros(len(JOINT_NAMES)), 0, centre)
-                self._staged[slot, part] = body, fcl.CollisionObject(body.shape.geometry())
+                self._staged[slot, part] = _fixed_box(
+                    f'{part} staged on {slot}',
+                    place.position + np.array([0.0, 0.0, spec.size[2] / 2.0]),
+                    turn @ spec.size,
+                )
             body, found = self._staged[slot, part]
             bodies.append(body)
             objects.append(found)
@@ -953,6 +943,14 @@ def _turn(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
     )
     turn[:, 3, 3] = 1.0
     return turn
+
+
+def _fixed_box(name: str, centre, size) -> tuple:
+    """An axis-aligned box that no joint moves, as an obstacle: its _Body and FCL object."""
+    pose = _translation(centre)
+    shape = Shape(name, 'box', tuple(float(v) for v in size), pose)
+    body = _Body(name, shape, None, np.zeros(len(JOINT_NAMES)), 0, pose)
+    return body, fcl.CollisionObject(shape.geometry())
 
 
 def _translation(position) -> np.ndarray:
