@@ -534,47 +534,59 @@ class FetchPlanner:
         self.cache[key] = served[skip:wanted]
         return self.cache[key]
 
-    def grasp_branches(self, task: str, part: PartType, slot: Slot) -> np.ndarray:
+    def grasp_branches(
+        self, task: str, part: PartType, slot: Slot, releases: tuple | None = None
+    ) -> tuple:
         """Distinct arm configurations (B, 6) grasping a slot at the part's first tool rotation.
 
         Every other rotation's branches are these with joint 6 turned (`rotation_turns`).
+        releases: None, or the release problem (targets, turns, groups) of `_branches`,
+        solved in the same batched IK call as the grasps when they are not cached yet (one
+        call costs about as much as either alone); returns (grasp branches, the releases'
+        (joints, group), or None when the grasps were cached and the releases not solved).
         """
         key = (task, part.name, slot.name)
+        solved = None
         if key not in self.grasps:
-            self.grasps[key] = self._solve_grasps(part, slot)
-        return self.grasps[key]
+            self.grasps[key], solved = self._solve_grasps(part, slot, releases)
+        return self.grasps[key], solved
 
     def rotation_turns(self, part: PartType) -> np.ndarray:
         """Joint 6's turn (R,) that turns the tool from the part's first rotation to each one."""
         rotations = np.array(part.tool_rotations)
         return self.tool_turn * (rotations - rotations[0])
 
-    def _solve_grasps(self, part: PartType, slot: Slot) -> np.ndarray:
+    def _solve_grasps(self, part: PartType, slot: Slot, releases: tuple | None) -> tuple:
         """Random-restart IK of the grasp at some rotations, turned back to the first.
 
-        `ik_rotations`, `_branches`.
+        `ik_rotations`, `_branches`; releases: another problem solved in the same call (see
+        grasp_branches). Returns the grasp branches and the releases' (joints, group) or None.
         """
         solved = ik_rotations(part)
         targets = grasp_poses(part, slot)[solved]
         turns = self.rotation_turns(part)[solved]
-        joints, _ = self._branches(targets, turns, np.zeros(len(targets)))
+        problems = [(targets, turns, np.zeros(len(targets)))] + ([releases] if releases else [])
+        (joints, _), *released = self._branches(problems)
         if not len(joints):
             raise PlanningError(
                 f"slot '{slot.name}' of part '{part.name}': grasp pose unreachable: "
                 'no IK solution within joint limits and away from singularities'
             )
-        return joints
+        return joints, (released[0] if released else None)
 
-    def _branches(self, targets: np.ndarray, turns: np.ndarray, groups: np.ndarray) -> tuple:
+    def _branches(self, problems: list) -> list:
         """Distinct valid IK configurations (B, 6) at the first tool rotation, and their group.
 
-        targets (T, 4, 4): poses of group groups[t] turned about the tool axis, which joint 6
-        turns by turns[t] (`rotation_turns`). One batched random-restart solve from home and the
-        restarts (each rotation's own targets: more seeds for the same configurations); up to
-        BRANCHES per target, each turned back by its joint-6 turn, whole turns next to home;
-        distinct within a group: 0.1 rad apart, whole turns aside.
+        problems: (targets, turns, groups) each; targets (T, 4, 4): poses of group groups[t]
+        turned about the tool axis, which joint 6 turns by turns[t] (`rotation_turns`). One
+        batched random-restart solve of every problem's targets from home and the restarts
+        (each rotation's own targets: more seeds for the same configurations); up to BRANCHES
+        per target, each turned back by its joint-6 turn, whole turns next to home; distinct
+        within a group of a problem: 0.1 rad apart, whole turns aside. Returns (joints,
+        group) per problem.
         """
         home = self.workcell.home
+        targets = np.concatenate([problem[0] for problem in problems])
         seeds = np.vstack([home[None], self.restarts])
         solutions, converged = kinematics.ik_candidates(self.arm, targets, seeds, self.workcell.ik)
         shifted = kinematics.shift_turns(solutions, home, self.arm.lower, self.arm.upper)
@@ -589,9 +601,19 @@ class FetchPlanner:
             & (position <= settings.position_tolerance)
             & (rotation <= settings.rotation_tolerance)
         )
+        found, first = [], 0
+        for _, turns, groups in problems:
+            rows = slice(first, first + len(turns))
+            found.append(self._distinct(shifted[rows], valid[rows], turns, groups))
+            first += len(turns)
+        return found
+
+    def _distinct(self, shifted, valid, turns: np.ndarray, groups: np.ndarray) -> tuple:
+        """One problem's distinct configurations and their group (`_branches`)."""
+        home = self.workcell.home
         kept = {}  # per group: its distinct configurations, wrapped to [0, 2 pi)
         joints, group = [], []
-        for t in range(len(targets)):
+        for t in range(len(turns)):
             own = []  # this target's distinct configurations
             for q in shifted[t][valid[t]]:
                 back = q - np.array([0.0, 0.0, 0.0, 0.0, 0.0, turns[t]])
@@ -627,8 +649,27 @@ class FetchPlanner:
         lines (entered and left at the lines' blend speeds), kept only if the tool stays
         within max_tilt of down at every sample (coarse here, every sample in validate).
         """
-        starts = self.grasp_branches(task, part, slot)
         rotated = grasp_poses(part, slot)  # the first rotation's is the chain's
+        # release poses: the part turned by every release turn, at the first rotation (solved
+        # with the poses of the ik_rotations, turned back, as the grasps)
+        turns = release_turns(destination.yaw - slot.yaw)
+        point = destination.point + np.array([0.0, 0.0, part.grasp_height * destination.base])
+        solved = ik_rotations(part)
+        targets = np.array([turned_pose(p, t, point) for p in rotated[solved] for t in turns])
+        shared_key = (task, part.name, round(slot.yaw, 9), destination.name)
+        shared = self.releases.get(shared_key)
+        problem = (
+            targets,
+            np.repeat(self.rotation_turns(part)[solved], len(turns)),
+            np.tile(np.arange(len(turns)), len(solved)),
+        )
+        starts, released = self.grasp_branches(
+            task, part, slot, problem if shared is None else None
+        )
+        if shared is not None:
+            release_joints, release_turn = shared.joints, shared.turn
+        else:
+            release_joints, release_turn = released or self._branches([problem])[0]
         grasps = np.repeat(rotated[:1], len(starts), axis=0)
         settings = self.workcell.ik
         pre = translated(grasps, -part.approach_distance * grasps[:, :3, 2])
@@ -639,22 +680,6 @@ class FetchPlanner:
             self.arm, (approach_targets[:, ::-1], lift_targets), starts, settings
         )
         grasp_ok = approach_ok & lift_ok
-        # release poses: the part turned by every release turn, at the first rotation (solved
-        # with the poses of the ik_rotations, turned back, as the grasps)
-        turns = release_turns(destination.yaw - slot.yaw)
-        point = destination.point + np.array([0.0, 0.0, part.grasp_height * destination.base])
-        solved = ik_rotations(part)
-        targets = np.array([turned_pose(p, t, point) for p in rotated[solved] for t in turns])
-        shared_key = (task, part.name, round(slot.yaw, 9), destination.name)
-        shared = self.releases.get(shared_key)
-        if shared is None:
-            release_joints, release_turn = self._branches(
-                targets,
-                np.repeat(self.rotation_turns(part)[solved], len(turns)),
-                np.tile(np.arange(len(turns)), len(solved)),
-            )
-        else:
-            release_joints, release_turn = shared.joints, shared.turn
         if not len(release_joints) or not grasp_ok.any():
             raise PlanningError(
                 f"slot '{slot.name}' of part '{part.name}' to {destination.name}: grasp or "
@@ -794,12 +819,14 @@ class FetchPlanner:
         part around the tool point (part_hull), so that the joint-space carry segment never
         starts or ends with the part near the person.
         """
-        offsets = []
         lengths = np.arange(float(np.linalg.norm(approach)), MAX_APPROACH, KNOT_SPACING / 2)
-        for direction in approach_directions(approach):
-            length = self._shortest_clear(point, hull, direction, lengths)
-            if length is not None:
-                offsets.append((length, len(offsets), length * direction))
+        directions = np.array(approach_directions(approach))
+        found = self._shortest_clear(point, hull, directions, lengths)
+        offsets = [
+            (length, k, length * direction)
+            for k, (length, direction) in enumerate(zip(found, directions))
+            if not np.isnan(length)
+        ]
         if not offsets:
             raise PlanningError(
                 f'no carry waypoint within {MAX_APPROACH} m of {point.round(3).tolist()} is '
@@ -816,29 +843,33 @@ class FetchPlanner:
         """
         direction = towards / np.linalg.norm(towards)
         lengths = np.arange(MIN_RETREAT, MAX_APPROACH, KNOT_SPACING / 4)
-        length = self._shortest_clear(start, np.zeros((1, 3)), direction, lengths)
-        if length is None:
+        length = self._shortest_clear(start, np.zeros((1, 3)), direction[None], lengths)[0]
+        if np.isnan(length):
             raise PlanningError(
                 f'no retreat waypoint within {MAX_APPROACH} m of {start.round(3).tolist()} '
                 'is outside the person zones'
             )
         return length * direction
 
-    def _shortest_clear(self, point, hull, direction, lengths: np.ndarray) -> float | None:
-        """The first of lengths (m) along a unit direction from point whose hull is clear.
+    def _shortest_clear(self, point, hull, directions, lengths: np.ndarray) -> np.ndarray:
+        """The first of lengths (m) along each unit direction (D, 3) whose hull is clear.
 
         hull: points (M, 3) around the moved point; clear: every one ZONE_MARGIN outside
-        every person zone. None if no length is.
+        every person zone. NaN for a direction along which no length is.
         """
         limit = (self.workcell.safety.person_radius + ZONE_MARGIN) ** 2
+        found = np.full(len(directions), np.nan)
         for first in range(0, len(lengths), ZONE_CHUNK):  # the shortest clear is near
+            pending = np.flatnonzero(np.isnan(found))
+            if not len(pending):
+                break
             chunk = lengths[first : first + ZONE_CHUNK]
-            points = point + chunk[:, None, None] * direction + hull  # (L, M, 3)
-            gaps = points[:, :, None] - self.zones
-            clear = (np.einsum('lmzk,lmzk->lmz', gaps, gaps) >= limit).all(axis=(1, 2))
-            if clear.any():
-                return float(chunk[np.argmax(clear)])
-        return None
+            moves = chunk[None, :, None] * directions[pending, None]  # (D, L, 3)
+            gaps = point + moves[:, :, None, None] + hull[:, None] - self.zones  # (D, L, M, Z, 3)
+            clear = (np.einsum('dlmzk,dlmzk->dlmz', gaps, gaps) >= limit).all(axis=(2, 3))
+            hit = clear.any(axis=1)
+            found[pending[hit]] = chunk[np.argmax(clear[hit], axis=1)]
+        return found
 
     def _carried_speeds(self, positions: np.ndarray, corners) -> np.ndarray:
         """Speeds (n - 1,) in a person zone between samples (n, 6): the tool and the part.

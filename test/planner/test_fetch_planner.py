@@ -809,9 +809,7 @@ def test_slots_of_a_stack_share_their_release_branches_and_plan_as_if_alone(plan
     planner.cache.clear()
     solved = []
     original = planner._branches
-    planner._branches = lambda targets, *rest: solved.append(len(targets)) or original(
-        targets, *rest
-    )
+    planner._branches = lambda problems: solved.append(len(problems)) or original(problems)
     try:
         shared = [planner.plan('shelf', slot=i, destination=tray) for i in range(3)]
     finally:
