@@ -134,6 +134,11 @@ MAX_PAIRS = 12
 #: except the first batch: only the lines the destination keeps (1 or PLACE_LINES), as those
 #: often serve (the columns' first line does: six lines at once were 1.7 times the IK work).
 FOLLOW_ROWS = 128
+#: ... and of at most this many times the knots of the first of them: a batch's knots are
+#: followed one after another for all its lines, so one long line made the batch cost its
+#: length (the long board's 14 further lines to the handover, the last of 41 knots against
+#: 23: 15 ms, against 7 ms for the 12 up to 28 knots).
+FOLLOW_KNOTS = 1.25
 #: Shortest retreat from the withdraw's end (m): a segment to blend the withdraw into.
 MIN_RETREAT = 0.04
 #: Margin (m) by which the carry waypoint keeps the part outside the person zones.
@@ -783,7 +788,8 @@ class FetchPlanner:
         for line, (_, place_targets) in enumerate(places):
             if lines_at[line] not in shared.places:
                 todo = [k for k in range(line, len(places)) if lines_at[k] not in shared.places]
-                follow(todo[:batch])
+                longest = FOLLOW_KNOTS * len(places[todo[0]][0])
+                follow([k for k in todo[:batch] if len(places[k][0]) <= longest])
             served = ServedLine(line_pairs(line, place_targets))
             while not served.timed and served.members:
                 served.settle(served.members[0])  # the nearest pair that passes
