@@ -7,7 +7,11 @@
 # the grasp point is the slot position raised by grasp_height, the tool x axis at the slot's yaw,
 # optionally turned about the tool axis by any of tool_rotations_deg (the planner picks the
 # rotation and IK branch giving the shortest fetch from where the arm is). Pre-grasp:
-# approach_distance above the grasp; lift: lift_height above it. Slots of a type are taken in turn; after the last one the first again (storage refilled).
+# approach_distance above the grasp; lift: lift_height above it. Slots of a type are taken in
+# turn; after the last one the first again (storage refilled). The parts in storage are
+# obstacles (all but the one taken and those of its type taken before it), so the layout leaves
+# the open fingers room: they reach 0.11 m from the tool axis along the tool's x axis (35 mm past
+# a 0.15 m board's edges) and 0.05 m across it, from 14 mm below the tool.
 # A part's size is its bounding box as it stands in a slot (x along the slot's yaw, y across, z up
 # from the slot position), for the collision checks and the tilt and speed limits of the part.
 
@@ -123,7 +127,7 @@ safety:
   obstacles:                  # boxes: centre and size (m), axis-aligned in the base frame; tasks:
                               # only in the cell of these tasks (the column rack of the shelf game)
     - {name: table, centre: [0.30, -0.10, -0.02], size: [1.10, 1.30, 0.04]}
-    - {name: storage_rack, centre: [0.10, -0.50, 0.03], size: [0.40, 0.10, 0.06], tasks: [shelf_game]}
+    - {name: storage_rack, centre: [0.08, -0.56, 0.03], size: [0.44, 0.22, 0.06], tasks: [shelf_game]}
     - {name: tray, centre: [0.47, 0.22, 0.01], size: [0.30, 0.56, 0.02]}
     - {name: person, centre: [1.05, 0.00, 0.30], size: [0.40, 1.00, 1.60]}
 
@@ -131,7 +135,15 @@ default_task: shelf_game
 
 tasks:
   shelf_game:
-    long_column:              # 0.30 m columns standing in a rack: any rotation about the tool axis
+    long_column:              # 0.30 m columns standing in a rack: any rotation about the tool axis.
+                              # The rack's layout keeps the carried column (hanging 0.25 m under the
+                              # hand, low over the storage on its way to the handover) and the open
+                              # fingers clear of the others: with the second long column beside
+                              # the first (x 0.05, y -0.50), the short ones next (x 0.15 and
+                              # 0.25, y -0.50) and the shelf stack at (0.32, -0.32), 10 of the 72
+                              # fetches of this task were refused, all of long columns. The shelf
+                              # stack at (0.45, -0.40) cost the shelves 2.7 s from home (a finger
+                              # near short_column_2 refused the quicker grasp rotation)
       grasp_height: 0.25
       size: [0.04, 0.04, 0.30]
       approach_distance: 0.10
@@ -139,7 +151,7 @@ tasks:
       tool_rotations_deg: [0, 30, 60, 90, 120, 150, 180, 210, 240, 270, 300, 330]
       slots:
         - {name: long_column_1, position: [-0.05, -0.50, 0.0], yaw_deg: 0}
-        - {name: long_column_2, position: [0.05, -0.50, 0.0], yaw_deg: 0}
+        - {name: long_column_2, position: [0.05, -0.60, 0.0], yaw_deg: 0}
     short_column:             # 0.15 m columns standing in the same rack
       grasp_height: 0.12
       size: [0.04, 0.04, 0.15]
@@ -147,8 +159,8 @@ tasks:
       lift_height: 0.10
       tool_rotations_deg: [0, 30, 60, 90, 120, 150, 180, 210, 240, 270, 300, 330]
       slots:
-        - {name: short_column_1, position: [0.15, -0.50, 0.0], yaw_deg: 0}
-        - {name: short_column_2, position: [0.25, -0.50, 0.0], yaw_deg: 0}
+        - {name: short_column_1, position: [0.15, -0.53, 0.0], yaw_deg: 0}
+        - {name: short_column_2, position: [0.25, -0.56, 0.0], yaw_deg: 0}
     shelf:                    # a stack of five 18 mm boards, taken from the top
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.30, 0.018]
@@ -156,27 +168,26 @@ tasks:
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
-        - {name: shelf_1, position: [0.32, -0.32, 0.072], yaw_deg: 90}
-        - {name: shelf_2, position: [0.32, -0.32, 0.054], yaw_deg: 90}
-        - {name: shelf_3, position: [0.32, -0.32, 0.036], yaw_deg: 90}
-        - {name: shelf_4, position: [0.32, -0.32, 0.018], yaw_deg: 90}
-        - {name: shelf_5, position: [0.32, -0.32, 0.0], yaw_deg: 90}
+        - {name: shelf_1, position: [0.45, -0.38, 0.072], yaw_deg: 90}
+        - {name: shelf_2, position: [0.45, -0.38, 0.054], yaw_deg: 90}
+        - {name: shelf_3, position: [0.45, -0.38, 0.036], yaw_deg: 90}
+        - {name: shelf_4, position: [0.45, -0.38, 0.018], yaw_deg: 90}
+        - {name: shelf_5, position: [0.45, -0.38, 0.0], yaw_deg: 90}
 
-  bookcase:                   # stacks side by side, none in another's space (the planner checks).
-                              # The long boards lay across the short boards and the connectors
-                              # until the check; 3 cm further back (y -0.60) their carry from home
-                              # to the then farthest tray slot (y 0.34) came within 9.8 mm of the
-                              # person, and the short boards behind them (y -0.60) took 2 s longer
-                              # to the handover
-    long_board:               # a stack of two side boards, behind the short boards (touching)
+  bookcase:                   # stacks side by side, none in another's space (the planner checks),
+                              # 0.20 m apart across the boards (0.05 m between them) for the open
+                              # fingers, which reach 35 mm past a board's edges. Touching, as they
+                              # stood before (long boards y -0.57, shelves -0.25), all 88 fetches
+                              # were refused (a finger in the next stack or on a connector)
+    long_board:               # a stack of two side boards, behind the short boards
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.60, 0.018]
       approach_distance: 0.10
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
-        - {name: long_board_1, position: [0.05, -0.57, 0.018], yaw_deg: 90}
-        - {name: long_board_2, position: [0.05, -0.57, 0.0], yaw_deg: 90}
+        - {name: long_board_1, position: [0.05, -0.62, 0.018], yaw_deg: 90}
+        - {name: long_board_2, position: [0.05, -0.62, 0.0], yaw_deg: 90}
     short_board:              # a stack of two top/bottom boards
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.40, 0.018]
@@ -186,17 +197,17 @@ tasks:
       slots:
         - {name: short_board_1, position: [0.30, -0.42, 0.018], yaw_deg: 90}
         - {name: short_board_2, position: [0.30, -0.42, 0.0], yaw_deg: 90}
-    connector:                # 30 mm cubes in a tray beside the short boards: any quarter turn
+    connector:                # 30 mm cubes in a tray beside the short boards: any quarter turn.
+                              # Two slots, 0.09 m apart (refilled): in four, a 2 x 2 grid 0.07-0.08
+                              # m apart, the open fingers came within the clearance of another
       grasp_height: 0.015
       size: [0.03, 0.03, 0.03]
       approach_distance: 0.08
       lift_height: 0.06
       tool_rotations_deg: [0, 90, 180, 270]
       slots:
-        - {name: connector_1, position: [-0.05, -0.40, 0.0], yaw_deg: 0}
-        - {name: connector_2, position: [-0.05, -0.47, 0.0], yaw_deg: 0}
-        - {name: connector_3, position: [0.03, -0.40, 0.0], yaw_deg: 0}
-        - {name: connector_4, position: [0.03, -0.47, 0.0], yaw_deg: 0}
+        - {name: connector_1, position: [-0.06, -0.40, 0.0], yaw_deg: 0}
+        - {name: connector_2, position: [0.03, -0.40, 0.0], yaw_deg: 0}
     shelf:                    # a stack of three shelves
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.38, 0.018]
@@ -204,6 +215,6 @@ tasks:
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
-        - {name: bookcase_shelf_1, position: [0.35, -0.25, 0.036], yaw_deg: 90}
-        - {name: bookcase_shelf_2, position: [0.35, -0.25, 0.018], yaw_deg: 90}
-        - {name: bookcase_shelf_3, position: [0.35, -0.25, 0.0], yaw_deg: 90}
+        - {name: bookcase_shelf_1, position: [0.35, -0.22, 0.036], yaw_deg: 90}
+        - {name: bookcase_shelf_2, position: [0.35, -0.22, 0.018], yaw_deg: 90}
+        - {name: bookcase_shelf_3, position: [0.35, -0.22, 0.0], yaw_deg: 90}

@@ -2,11 +2,12 @@
 
 The arm's shapes are the `<collision>` cylinders and spheres of the URDF, placed by our own
 forward kinematics of its joint tree (the fingers at FINGER_ANGLE); the obstacles are the
-workcell's boxes and the parts staged on the tray (a fetch's ``staged``: each part's box as it
-was put down); the carried part is its bounding box, held by the tool from the 'grasp' to
-the 'release' waypoint as it stood in its slot, and from the release on an obstacle where it
-was put down (the person holds it there at the handover). Every checked pair keeps
-``safety.clearance``.
+workcell's boxes, the parts left in storage (every slot's part as it stands there, but the
+grasped one and those of its type taken before it in turn) and the parts staged on the tray
+(a fetch's ``staged``: each part's box as it was put down); the carried part is its bounding
+box, held by the tool from the 'grasp' to the 'release' waypoint as it stood in its slot, and
+from the release on an obstacle where it was put down (the person holds it there at the
+handover). Every checked pair keeps ``safety.clearance``.
 
 Not every sample is checked. Between two checked samples a and b, no point of a shape moves
 farther than its *sweep bound*, sum_j V_j R_j: V_j is joint j's travel from a to b (the summed
@@ -29,11 +30,11 @@ Allowed contacts (not checked, or checked at zero clearance):
 - shapes that no arm joint moves (the base, mounted on the table) against obstacles, and the
   fingers among themselves (fixed here);
 - the carried part against the hand and the fingers holding it;
-- the carried part against its supports, the workcell's obstacles (never a staged part) within
-  the clearance of it at the grasp (it stands on or in them) from the grasp to the next waypoint
-  (the lift), and those within the clearance of it at the release from the waypoint before the
-  release to the release (a part put down), as MoveIt Task Constructor allows the object and
-  its support surface during the lift;
+- the carried part against its supports, the workcell's obstacles and the parts in storage
+  (never a staged part) within the clearance of it at the grasp (it stands on or in them) from
+  the grasp to the next waypoint (the lift), and those within the clearance of it at the
+  release from the waypoint before the release to the release (a part put down), as MoveIt
+  Task Constructor allows the object and its support surface during the lift;
 - the hand and fingers against those supports, from the waypoint before the grasp to the one
   after it (and likewise around the release): they may come closer than the clearance, but
   must not touch;
@@ -401,6 +402,17 @@ class CollisionChecker:
         self.objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.bodies]
         self.tray = {slot.name: slot for slot in workcell.tray}
         self._staged = {}  # (tray slot, part type): its obstacle body and FCL object
+        self.storage = {  # storage slot: (its part's obstacle body, FCL object, part, order)
+            slot.name: (
+                *_fixed_box(
+                    f'{part.name} in {slot.name}', *_standing(part, slot.position, slot.yaw)
+                ),
+                part.name,
+                order,
+            )
+            for part in self.parts.values()
+            for order, slot in enumerate(part.slots)
+        }
         self.moving = [i for i, body in enumerate(self.bodies) if body.reach.any()]
         self.turning = {i for i, body in enumerate(self.bodies) if body.reach[-1] > 0.0}
         wanted = {frozenset(pair) for pair in SELF_PAIRS}
@@ -488,7 +500,9 @@ class CollisionChecker:
         reaching, lifted = marks[g], marks[g + 2]  # the waypoints before and after the grasp
         lowering, leaving = marks[r], marks[r + 2]  # and the release
         c = self.clearance
-        obstacles, obstacle_objects = self.obstacles_with(trajectory.staged)
+        obstacles, obstacle_objects, supports = self.obstacles_with(
+            trajectory.staged, trajectory.slot
+        )
         if last <= reaching:
             return (
                 self.bodies + obstacles,
@@ -502,8 +516,8 @@ class CollisionChecker:
         part, obstacle = len(self.bodies), len(self.bodies) + 1
         held = self._poses(bodies, q[[grasp, release]])
         for k in range(obstacle, len(bodies)):
-            # only the workcell's own boxes support a part; a staged part never does
-            support = k < obstacle + len(self.obstacles)
+            # the workcell's boxes and the parts in storage support a part; a staged one never
+            support = k < obstacle + supports
             picked, placed = (
                 support and self._distance(objects, part, k, pose) <= c for pose in held
             )
@@ -542,7 +556,7 @@ class CollisionChecker:
         The arm against the workcell's obstacles and the parts staged on the tray (staged:
         (tray slot, part type) pairs, as FetchTrajectory.staged), and the arm's own pairs.
         """
-        obstacles, obstacle_objects = self.obstacles_with(staged)
+        obstacles, obstacle_objects, _ = self.obstacles_with(staged)
         end = len(trajectory.times) - 1
         grid = np.array(sorted(set(range(0, end + 1, STEP)) | {end}))
         return self._search(
@@ -554,14 +568,27 @@ class CollisionChecker:
             trajectory.times,
         )
 
-    def obstacles_with(self, staged: tuple) -> tuple:
-        """Obstacle bodies and FCL objects: the workcell's boxes, then the staged parts.
+    def obstacles_with(self, staged: tuple, grasped: str | None = None) -> tuple:
+        """Obstacle bodies and FCL objects, and how many of the first may support a part.
 
-        staged: (tray slot, part type) pairs, each part standing on its tray slot as it is put
-        down (its base at the slot's position, turned to the slot's yaw), as the box that holds
-        it in the base frame (exact at the quarter-turn yaws of the tray's slots).
+        First the workcell's boxes and the parts in storage, which may support a part (a
+        stack holds the boards below the one taken); then the staged parts. In storage every
+        slot holds its part as it stands there, but the grasped slot and the slots of its
+        part type before it: the slots of a type are taken in turn (a stack from the top)
+        and refilled after the last. grasped: None for a motion without a part (every slot
+        full). staged: (tray slot, part type) pairs, each
+        part standing on its tray slot as it is put down (its base at the slot's position,
+        turned to the slot's yaw). A box is the one that holds the part in the base frame
+        (exact at quarter-turn yaws).
         """
         bodies, objects = list(self.obstacles), list(self.obstacle_objects)
+        taken = self.storage.get(grasped)
+        for body, found, part, order in self.storage.values():
+            if taken is not None and part == taken[2] and order <= taken[3]:
+                continue  # the grasped part, and those of its type taken before it in turn
+            bodies.append(body)
+            objects.append(found)
+        supports = len(bodies)
         for slot, part in staged:
             if (slot, part) not in self._staged:
                 if slot not in self.tray or part not in self.parts:
@@ -569,17 +596,15 @@ class CollisionChecker:
                         f"staged part '{part}' on '{slot}': no such tray slot or part type of "
                         f'task {self.task}'
                     )
-                spec, place = self.parts[part], self.tray[slot]
-                turn = np.abs(_turn(np.array([0.0, 0.0, 1.0]), np.array([place.yaw]))[0, :3, :3])
+                place = self.tray[slot]
                 self._staged[slot, part] = _fixed_box(
                     f'{part} staged on {slot}',
-                    place.position + np.array([0.0, 0.0, spec.size[2] / 2.0]),
-                    turn @ spec.size,
+                    *_standing(self.parts[part], place.position, place.yaw),
                 )
             body, found = self._staged[slot, part]
             bodies.append(body)
             objects.append(found)
-        return bodies, objects
+        return bodies, objects, supports
 
     def _free_pairs(self, obstacles: int, end: int) -> list:
         """Pairs of a motion without a part: the arm's own, and moving bodies to obstacles.
@@ -943,6 +968,12 @@ def _turn(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
     )
     turn[:, 3, 3] = 1.0
     return turn
+
+
+def _standing(part: PartType, position: np.ndarray, yaw: float) -> tuple:
+    """Centre and size in base axes of the box of a part standing at position (its base), yaw."""
+    turn = np.abs(_turn(np.array([0.0, 0.0, 1.0]), np.array([yaw]))[0, :3, :3])
+    return position + np.array([0.0, 0.0, part.size[2] / 2.0]), turn @ part.size
 
 
 def _fixed_box(name: str, centre, size) -> tuple:

@@ -160,8 +160,11 @@ NEAREST = 2
 #: Fastest estimated chains tried in turn (each at its tool rotations) until one samples
 #: within the limits.
 ASSEMBLY_TRIES = 8
-#: Tool rotations of a chain timed from a start: those nearest it in joint 6.
-ROTATIONS_TRIED = 2
+#: Tool rotations of a chain timed from a start: those nearest it in joint 6. With the parts
+#: left in storage as obstacles, the open fingers of some rotations pass a neighbouring
+#: column within the clearance: of the shelf game's 48 column fetches from home with joint 6
+#: turned by 0-330 degrees, 7 were refused with 2, 2 with 4.
+ROTATIONS_TRIED = 4
 #: Validated candidates offered to the checks (collisions) in turn, fastest first. With 4,
 #: the long board's fetch to tray_3 chained from tray_2 had its first passing chain after
 #: four refused ones (they bring its far end within the clearance of the person).

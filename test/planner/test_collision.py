@@ -464,6 +464,62 @@ def test_a_workcell_with_overlapping_storage_gets_no_checker(shelf_planner):
         CollisionChecker(shelf_planner.arm, crowded, 'bookcase')
 
 
+def test_parts_left_in_storage_are_obstacles_but_those_taken_before_in_turn(shelf_planner):
+    """Every storage slot holds its part but the grasped one and those of its type taken
+    before it in turn (a stack from the top): the shelves below the one taken are obstacles
+    and support it, the shelves above it are gone; without a part every slot is full."""
+    checker = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
+    fetch = shelf_planner.plan('shelf', slot=2)  # shelf_3, the middle of the stack
+    bodies, _, pairs = checker.scene(fetch)
+    stored = {b.label for b in bodies if ' in ' in b.label}
+    assert stored == {
+        'long_column in long_column_1', 'long_column in long_column_2',
+        'short_column in short_column_1', 'short_column in short_column_2',
+        'shelf in shelf_4', 'shelf in shelf_5',
+    }
+    below = next(b for b in bodies if b.label == 'shelf in shelf_4')
+    slot = next(s for s in shelf_planner.parts['shelf'].slots if s.name == 'shelf_4')
+    size = shelf_planner.parts['shelf'].size  # at the slot's yaw of 90 degrees
+    assert np.allclose(below.offset[:3, 3], slot.position + [0.0, 0.0, size[2] / 2])
+    assert np.allclose(below.shape.dimensions, [size[1], size[0], size[2]])
+    by_label = {(bodies[a].label, bodies[b].label): seg for a, b, _, seg in pairs}
+    grasp, release = fetch.waypoint('grasp').index, fetch.waypoint('release').index
+    assert by_label[('carried shelf', 'shelf in shelf_4')] != [
+        (grasp, release, checker.clearance)
+    ]  # it stood on it: exempt while it leaves it
+    assert by_label[('carried shelf', 'long_column in long_column_1')] == [
+        (grasp, release, checker.clearance)
+    ]
+    second = shelf_planner.plan('long_column', slot=1)
+    labels = {b.label for b in checker.scene(second)[0]}
+    assert 'long_column in long_column_1' not in labels  # taken before it, in turn
+    assert 'long_column in long_column_2' not in labels  # the grasped one
+    assert {'shelf in shelf_1', 'short_column in short_column_1'} <= labels  # other types
+    home = shelf_planner.plan_home(fetch.positions[-1])
+    free_bodies, _ = checker.obstacles_with(())[:2]
+    assert sum(' in ' in b.label for b in free_bodies) == 9  # every slot full
+    assert checker.check_free(home).samples < len(home.times)
+
+
+def test_a_part_left_in_storage_in_the_fingers_way_is_caught(bookcase_planner):
+    """A connector put 10 mm beside the long boards' stack: the open fingers reaching past a
+    long board's edge come within the clearance of it as the hand goes down to the grasp,
+    as brute force finds; the bundled storage leaves them room."""
+    cell = bookcase_planner.workcell
+    parts = cell.tasks['bookcase']
+    board = next(s for s in parts['long_board'].slots if s.name == 'long_board_1')
+    half = parts['long_board'].size[0] / 2 + parts['connector'].size[0] / 2 + 0.01
+    beside = moved(parts, 'connector_2', position=board.position + [0.0, half, -board.position[2]])
+    crowded = dataclasses.replace(cell, tasks={**cell.tasks, 'bookcase': beside})
+    checker = CollisionChecker(bookcase_planner.arm, crowded, 'bookcase')
+    fetch = bookcase_planner.plan('long_board', slot=0)
+    assert bookcase_planner.checks[0](fetch) is None
+    with pytest.raises(CollisionError, match='connector in connector_2') as caught:
+        checker(fetch)
+    assert caught.value.time <= fetch.waypoint('lift').time
+    assert_verdict_of_brute_force(checker, fetch)
+
+
 def test_turning_joint_6_moves_only_the_hand_and_fingers(checker, fetch):
     """What check_range_turned rests on: with joint 6 turned by a constant, every other body and
     the carried part are where they were at every sample; the turned check has the pairs of
@@ -601,19 +657,19 @@ def test_the_way_home_is_checked_against_obstacles_and_staged_parts(shelf_planne
 
 
 def test_the_way_home_goes_around_a_staged_column_when_the_direct_one_is_refused(shelf_planner):
-    """From tray_1, a column standing on tray_3: the direct move comes within the clearance of
+    """From tray_1, a column standing on tray_2: the direct move comes within the clearance of
     it; the way home planned is another (folded or lifted first), clear of it."""
     planner = shelf_planner
-    start = planner.plan('short_column', slot=0, destination='tray_1',
-                         staged={'tray_3': 'long_column'}).positions[-1]
-    after = {'tray_1': 'short_column', 'tray_3': 'long_column'}
-    staged = (('tray_1', 'short_column'), ('tray_3', 'long_column'))
+    start = planner.plan('short_column', slot=1, destination='tray_1',
+                         staged={'tray_2': 'long_column'}).positions[-1]
+    after = {'tray_1': 'short_column', 'tray_2': 'long_column'}
+    staged = (('tray_1', 'short_column'), ('tray_2', 'long_column'))
     checker = planner.checks[0]
     home = kinematics.shift_turns(planner.workcell.home, start, planner.arm.lower,
                                   planner.arm.upper)
     direct = planner._rest_to_rest(start, [home])
     checker.check_free(direct)  # clear of everything else
-    with pytest.raises(CollisionError, match='long_column staged on tray_3'):
+    with pytest.raises(CollisionError, match='long_column staged on tray_2'):
         checker.check_free(direct, staged)
     way = planner.plan_home(start, after)
     checker.check_free(way, staged)  # raises if it comes within the clearance

@@ -824,9 +824,12 @@ def test_slots_of_a_stack_share_their_release_branches_and_plan_as_if_alone(plan
     assert len({round(t.waypoint('grasp').pose[2, 3], 4) for t in shared}) == 3  # three slots
 
 
-def test_the_grasp_rotation_follows_joint_6_of_the_start(planner, fresh):
+def test_the_grasp_rotation_follows_joint_6_of_the_start(planner):
     """A column may be grasped at any of its twelve rotations: the chains solved at the first
-    are turned by joint 6 to those nearest the start, and the fixed part is the same chain."""
+    are turned by joint 6 to those nearest the start, and the fixed part is the same chain.
+    (Without the collision check: in it, the open fingers of some rotations come within the
+    clearance of the column standing next in the rack, and the next rotation is taken.)"""
+    planner = FetchPlanner(planner.workcell, planner.arm, planner.task)
     spec = planner.parts['long_column']
     poses = fetch_planner.grasp_poses(spec, spec.slots[0])
     base = planner.plan('long_column', slot=0)
