@@ -402,17 +402,7 @@ class CollisionChecker:
         self.objects = [fcl.CollisionObject(b.shape.geometry()) for b in self.bodies]
         self.tray = {slot.name: slot for slot in workcell.tray}
         self._staged = {}  # (tray slot, part type): its obstacle body and FCL object
-        self.storage = {  # storage slot: (its part's obstacle body, FCL object, part, order)
-            slot.name: (
-                *_fixed_box(
-                    f'{part.name} in {slot.name}', *_standing(part, slot.position, slot.yaw)
-                ),
-                part.name,
-                order,
-            )
-            for part in self.parts.values()
-            for order, slot in enumerate(part.slots)
-        }
+        self._stored = {}  # grasped slot (or None): the obstacle bodies and FCL objects in storage
         self.moving = [i for i, body in enumerate(self.bodies) if body.reach.any()]
         self.turning = {i for i, body in enumerate(self.bodies) if body.reach[-1] > 0.0}
         wanted = {frozenset(pair) for pair in SELF_PAIRS}
@@ -575,17 +565,16 @@ class CollisionChecker:
         stack holds the boards below the one taken); then the staged parts. In storage every
         slot holds its part as it stands there, but the grasped slot and the slots of its
         part type before it: the slots of a type are taken in turn (a stack from the top)
-        and refilled after the last. grasped: None for a motion without a part (every slot
-        full). staged: (tray slot, part type) pairs, each
-        part standing on its tray slot as it is put down (its base at the slot's position,
-        turned to the slot's yaw). A box is the one that holds the part in the base frame
-        (exact at quarter-turn yaws).
+        and refilled after the last; the parts of a type left at one place (a stack) are one
+        box. grasped: None for a motion without a part (every slot full). staged: (tray
+        slot, part type) pairs, each part standing on its tray slot as it is put down (its
+        base at the slot's position, turned to the slot's yaw). A box is the one that holds
+        the part in the base frame (exact at quarter-turn yaws).
         """
         bodies, objects = list(self.obstacles), list(self.obstacle_objects)
-        taken = self.storage.get(grasped)
-        for body, found, part, order in self.storage.values():
-            if taken is not None and part == taken[2] and order <= taken[3]:
-                continue  # the grasped part, and those of its type taken before it in turn
+        if grasped not in self._stored:
+            self._stored[grasped] = self._in_storage(grasped)
+        for body, found in self._stored[grasped]:
             bodies.append(body)
             objects.append(found)
         supports = len(bodies)
@@ -605,6 +594,32 @@ class CollisionChecker:
             bodies.append(body)
             objects.append(found)
         return bodies, objects, supports
+
+    def _in_storage(self, grasped: str | None) -> list:
+        """(body, FCL object) of each place in storage holding parts when grasped is taken.
+
+        Every slot but the grasped one and those of its part type before it (`obstacles_with`);
+        the slots of a type at one position and yaw (a stack) left are one box, from the
+        lowest one's base to the highest one's top, named after them.
+        """
+        places = {}  # (part type, position x y, yaw): the slots left there
+        for part in self.parts.values():
+            names = [slot.name for slot in part.slots]
+            first = names.index(grasped) + 1 if grasped in names else 0
+            for slot in part.slots[first:]:
+                key = (part.name, *np.round(slot.position[:2], 6), round(slot.yaw, 9))
+                places.setdefault(key, []).append(slot)
+        found = []
+        for (name, *_), slots in places.items():
+            part = self.parts[name]
+            low = min(slots, key=lambda slot: slot.position[2])
+            height = max(slot.position[2] for slot in slots) - low.position[2] + part.size[2]
+            centre, size = _standing(part, low.position, low.yaw)
+            centre[2] = low.position[2] + height / 2.0
+            size[2] = height
+            label = ' to '.join(dict.fromkeys([slots[0].name, slots[-1].name]))
+            found.append(_fixed_box(f'{name} in {label}', centre, size))
+        return found
 
     def _free_pairs(self, obstacles: int, end: int) -> list:
         """Pairs of a motion without a part: the arm's own, and moving bodies to obstacles.

@@ -466,8 +466,9 @@ def test_a_workcell_with_overlapping_storage_gets_no_checker(shelf_planner):
 
 def test_parts_left_in_storage_are_obstacles_but_those_taken_before_in_turn(shelf_planner):
     """Every storage slot holds its part but the grasped one and those of its type taken
-    before it in turn (a stack from the top): the shelves below the one taken are obstacles
-    and support it, the shelves above it are gone; without a part every slot is full."""
+    before it in turn (a stack from the top): the shelves below the one taken are one box, an
+    obstacle that supports it, the shelves above it are gone; without a part every slot is
+    full."""
     checker = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
     fetch = shelf_planner.plan('shelf', slot=2)  # shelf_3, the middle of the stack
     bodies, _, pairs = checker.scene(fetch)
@@ -475,16 +476,16 @@ def test_parts_left_in_storage_are_obstacles_but_those_taken_before_in_turn(shel
     assert stored == {
         'long_column in long_column_1', 'long_column in long_column_2',
         'short_column in short_column_1', 'short_column in short_column_2',
-        'shelf in shelf_4', 'shelf in shelf_5',
+        'shelf in shelf_4 to shelf_5',
     }
-    below = next(b for b in bodies if b.label == 'shelf in shelf_4')
-    slot = next(s for s in shelf_planner.parts['shelf'].slots if s.name == 'shelf_4')
+    below = next(b for b in bodies if b.label == 'shelf in shelf_4 to shelf_5')
+    slot = next(s for s in shelf_planner.parts['shelf'].slots if s.name == 'shelf_5')
     size = shelf_planner.parts['shelf'].size  # at the slot's yaw of 90 degrees
-    assert np.allclose(below.offset[:3, 3], slot.position + [0.0, 0.0, size[2] / 2])
-    assert np.allclose(below.shape.dimensions, [size[1], size[0], size[2]])
+    assert np.allclose(below.offset[:3, 3], slot.position + [0.0, 0.0, size[2]])  # two high
+    assert np.allclose(below.shape.dimensions, [size[1], size[0], 2 * size[2]])
     by_label = {(bodies[a].label, bodies[b].label): seg for a, b, _, seg in pairs}
     grasp, release = fetch.waypoint('grasp').index, fetch.waypoint('release').index
-    assert by_label[('carried shelf', 'shelf in shelf_4')] != [
+    assert by_label[('carried shelf', 'shelf in shelf_4 to shelf_5')] != [
         (grasp, release, checker.clearance)
     ]  # it stood on it: exempt while it leaves it
     assert by_label[('carried shelf', 'long_column in long_column_1')] == [
@@ -494,10 +495,10 @@ def test_parts_left_in_storage_are_obstacles_but_those_taken_before_in_turn(shel
     labels = {b.label for b in checker.scene(second)[0]}
     assert 'long_column in long_column_1' not in labels  # taken before it, in turn
     assert 'long_column in long_column_2' not in labels  # the grasped one
-    assert {'shelf in shelf_1', 'short_column in short_column_1'} <= labels  # other types
+    assert {'shelf in shelf_1 to shelf_5', 'short_column in short_column_1'} <= labels
     home = shelf_planner.plan_home(fetch.positions[-1])
     free_bodies, _ = checker.obstacles_with(())[:2]
-    assert sum(' in ' in b.label for b in free_bodies) == 9  # every slot full
+    assert sum(' in ' in b.label for b in free_bodies) == 5  # every slot full, one stack
     assert checker.check_free(home).samples < len(home.times)
 
 
