@@ -193,7 +193,7 @@ def test_sigkill_mid_session_leaves_a_bag_to_train_on(start_node, probe, model, 
                        '-p', f'record_dir:={tmp_path / "bags"}')
     assert probe.spin_until(lambda: 'recovered' in again.output()
                             and 'first prediction' in again.output(), 20), again.output()
-    assert again.stop() == 0
+    assert again.stop() == 0, again.log_path.read_text()
     [bag] = (tmp_path / 'bags').iterdir()
     with (bag / f'{bag.name}_0.mcap').open('rb') as stream:
         reader = make_reader(stream, validate_crcs=True)
