@@ -163,9 +163,9 @@ class InferNode(Node):
         # (Ctrl-C) and still finds the action in the bag.
         self._record('record', ROLES[kind], accepted.token, stamp)
         if kind == SECONDARY:
-            self.status_pub.publish(self._status(start, DiagnosticStatus.OK,
-                                                 f'secondary action {accepted.token!r} added '
-                                                 'to the step'))
+            self._send(self.status_pub, self._status(start, DiagnosticStatus.OK,
+                                                     f'secondary action {accepted.token!r} '
+                                                     'added to the step'))
             return
         self._publish(start)
         if accepted.completed:
@@ -232,9 +232,18 @@ class InferNode(Node):
 
     def _publish(self, start: float) -> None:
         text = self.session.text
-        self.prediction_pub.publish(String(data=text))
-        self.steps_pub.publish(String(data=self.session.steps_text))
-        self.status_pub.publish(self._status(start, DiagnosticStatus.OK, text or '(abstain)'))
+        self._send(self.prediction_pub, String(data=text))
+        self._send(self.steps_pub, String(data=self.session.steps_text))
+        self._send(self.status_pub, self._status(start, DiagnosticStatus.OK, text or '(abstain)'))
+
+    def _send(self, publisher, message) -> None:
+        """Publish, unless Ctrl-C has shut the context down.
+
+        The actions still held then are taken by destroy_node: recorded, not published (a
+        publisher of a shut-down context raises).
+        """
+        if self.context.ok():
+            publisher.publish(message)
 
     def _status(self, start: float, level: bytes, message: str) -> DiagnosticStatus:
         prediction = self.session.prediction
@@ -273,7 +282,8 @@ class InferNode(Node):
             self.get_logger().warning(
                 f'ignored {shown!r} on {self.topics[role]}: {error} (the same is logged once '
                 f'per {LOG_INTERVAL:g} s, and at most {MAX_LOGGED} different ones)')
-        self.status_pub.publish(
+        self._send(
+            self.status_pub,
             self._status(start, DiagnosticStatus.WARN, f'rejected ({error.reason}): {error}'))
 
     def _info_throttled(self, key: str, text: str) -> None:

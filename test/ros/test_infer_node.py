@@ -159,6 +159,23 @@ def test_flood_keeps_the_node_up_bounded_and_its_bag_right(start_node, probe, mo
     assert demo.tokens == offline.history.tokens
 
 
+def test_ctrl_c_with_actions_held_exits_0_and_records_them(start_node, probe, model_path, task,
+                                                          tmp_path):
+    """Ctrl-C while actions wait out the reorder window: destroy_node takes them into the bag,
+    publishes nothing on the shut-down context (a publish there raised: exit 1, bag left open)."""
+    node = start_node('--ros-args', '-p', f'model:={model_path}', '-p', 'reorder_window:=1.0',
+                      '-p', f'record_dir:={tmp_path / "bags"}')
+    started(probe, 'primary_action_topic', 'secondary_action_topic')
+    probe.publish('secondary_action_topic', 'lr_left')
+    probe.publish('primary_action_topic', 'cl')
+    probe.spin_until(lambda: False, 0.3)  # arrived, still held (1 s)
+    assert not probe.statuses or 'cl' not in probe.statuses[-1]['message']
+    assert node.stop() == 0, node.log_path.read_text()
+    assert 'Traceback' not in node.log_path.read_text()
+    [bag] = read_session_bags(tmp_path / 'bags', task)
+    assert bag.tokens == ('lr_left', 'cl')
+
+
 def test_sigkill_mid_session_leaves_a_bag_to_train_on(start_node, probe, model, model_path,
                                                       held_out, task, tmp_path, demos):
     node = start_node('--ros-args', '-p', f'model:={model_path}',
