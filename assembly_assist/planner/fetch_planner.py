@@ -1491,13 +1491,14 @@ class FetchPlanner:
     ):
         """Ruckig segment from rest at begin to the pre-grasp, arriving at the entry speed."""
         path = candidate.paths[0]
+        tangent, curvature = path.start_derivatives
         return segment(
             begin,
             path.joints[0] + shift,
             scaled(self.limits, slow),
             self.workcell.sample_period,
-            target_velocity=path.spline(0.0, 1) * entry,
-            target_acceleration=path.spline(0.0, 2) * entry**2,
+            target_velocity=tangent * entry,
+            target_acceleration=curvature * entry**2,
         )
 
     def _fixed_samples(self, candidate: Candidate, entry: float) -> tuple:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import ruckig
@@ -294,6 +295,11 @@ class JointPath:
     def length(self) -> float:
         """Arc length of the tool path (m)."""
         return float(self.s[-1])
+
+    @cached_property
+    def start_derivatives(self) -> tuple:
+        """dq/ds and d2q/ds2 (6,) at the start: a segment arriving there needs them (cached)."""
+        return self.spline(0.0, 1), self.spline(0.0, 2)
 
 
 @dataclass(frozen=True)
