@@ -71,6 +71,9 @@ STEP = 50
 PARTS = 4
 #: Points along a shape's spine for the lower bound of its distance to an obstacle box.
 SPINE_POINTS = 9
+#: Added to a body's computed distance from a joint axis (m): more than that computation's
+#: rounding error (sqrt of a few ulps of the squared distances, ~1e-7 m at 2 m from the base).
+AXIS_ROUNDING = 1e-6
 #: Links the carried part is never checked against: they hold it.
 HOLDING_LINKS = ('j2n6s300_link_6', 'j2n6s300_end_effector') + tuple(
     f'j2n6s300_link_finger{tip}_{i}' for tip in ('', '_tip') for i in (1, 2, 3)
@@ -209,26 +212,36 @@ class ArmModel:
 
     @cached_property
     def _arm_steps(self) -> tuple:
-        """Per arm joint: the frame above it, the constant pose to its axis, and the axis."""
+        """Per arm joint: the frame above it and P, P K, P K^2 (see arm_frames).
+
+        P is the constant pose from that frame to the joint, K the cross-product matrix of
+        its axis (4x4, zero outside the rotation block).
+        """
         by_name = {joint.name: joint for joint in self.joints}
         steps = []
         for name in JOINT_NAMES:
             joint = by_name[name]
             frame, pose = self.placements[joint.parent]
-            steps.append((frame, pose @ joint.origin, joint.axis))
+            pose = pose @ joint.origin
+            cross = np.zeros((4, 4))
+            cross[:3, :3] = _cross_matrix(joint.axis)
+            steps.append((frame, pose, pose @ cross, pose @ cross @ cross))
         return tuple(steps)
 
     def arm_frames(self, q) -> np.ndarray:
         """Poses (M, 7, 4, 4) of the root and of the links each arm joint turns, at q (M, 6).
 
         One pass over the arm's joints; every other link is a constant pose in one of these
-        frames (placements).
+        frames (placements). Joint j's link is P R(q_j) in the frame above it, and by
+        Rodrigues' formula P R(q) = P + sin(q) P K + (1 - cos(q)) P K^2 (`_arm_steps`).
         """
         q = np.asarray(q, dtype=np.float64)
         frames = np.empty((len(q), len(JOINT_NAMES) + 1, 4, 4))
         frames[:, 0] = np.eye(4)
-        for j, (frame, pose, axis) in enumerate(self._arm_steps):
-            frames[:, j + 1] = frames[:, frame] @ pose @ _turn(axis, q[:, j])
+        sine, versine = np.sin(q)[:, :, None, None], (1.0 - np.cos(q))[:, :, None, None]
+        for j, (frame, pose, once, twice) in enumerate(self._arm_steps):
+            turned = pose + sine[:, j] * once + versine[:, j] * twice
+            frames[:, j + 1] = frames[:, frame] @ turned
         return frames
 
     def chain_to(self, link: str) -> list:
@@ -505,11 +518,12 @@ class CollisionChecker:
         objects = self.objects + [fcl.CollisionObject(carried.shape.geometry())] + obstacle_objects
         part, obstacle = len(self.bodies), len(self.bodies) + 1
         held = self._poses(bodies, q[[grasp, release]])
+        everywhere = _segments(0, end, [], c)
         for k in range(obstacle, len(bodies)):
             # the workcell's boxes and the parts in storage support a part; a staged one never
             support = k < obstacle + supports
             picked, placed = (
-                support and self._distance(objects, part, k, pose) <= c for pose in held
+                support and self._distance(objects, part, k, pose, True) <= c for pose in held
             )
             loose, firm = [], []  # part exempt; gripper at zero clearance
             if picked:
@@ -519,9 +533,10 @@ class CollisionChecker:
                 loose.append((lowering, release, None))
                 firm.append((lowering, leaving, 0.0))
             pairs.append((part, k, True, _segments(grasp, release, loose, c)))
+            gripper = _segments(0, end, firm, c)
             for i in self.moving:  # the base does not move: it is mounted on the table
-                gripper = firm if self.bodies[i].link in HOLDING_LINKS else []
-                pairs.append((i, k, True, _segments(0, end, gripper, c)))
+                holding = self.bodies[i].link in HOLDING_LINKS
+                pairs.append((i, k, True, gripper if holding else everywhere))
         pairs += [
             (part, i, False, [(grasp, release, c)])
             for i, body in enumerate(self.bodies)
@@ -538,7 +553,7 @@ class CollisionChecker:
         for i in self.moving:
             since = leaving if self.bodies[i].link in HOLDING_LINKS else release
             pairs.append((i, len(bodies) - 1, True, [(since, end, c)]))
-        return bodies, objects, _cut(pairs, first, last)
+        return bodies, objects, pairs if (first, last) == (0, end) else _cut(pairs, first, last)
 
     def check_free(self, trajectory: Trajectory, staged: tuple = ()) -> CheckStats:
         """Check a motion without a part (the way home) at every sample; raise CollisionError.
@@ -688,8 +703,7 @@ class CollisionChecker:
         frames: the model's arm_frames at q, if known.
         """
         frames = self.model.arm_frames(q) if frames is None else frames
-        offsets = np.stack([b.offset for b in bodies])
-        return frames[:, [b.frame for b in bodies]] @ offsets
+        return placed(frames, bodies)
 
     @staticmethod
     def bounds(pose_a, pose_b, geometry, a, b, box) -> tuple:
@@ -703,7 +717,7 @@ class CollisionChecker:
         their indices, box (E,) whether b is an obstacle box.
         """
         _, spine, thickness, half = geometry
-        axis_a = np.einsum('eij,ej->ei', pose_a[:, :3, :3], spine[a])
+        axis_a = np.matmul(pose_a[:, :3, :3], spine[a][:, :, None])[..., 0]
         centre_a, centre_b = pose_a[:, :3, 3], pose_b[:, :3, 3]
         bound = np.empty(len(a))
         k = np.flatnonzero(box)
@@ -715,7 +729,7 @@ class CollisionChecker:
         upper[k] = np.sqrt(np.min(np.sum(outside * outside, axis=-1), axis=1))
         bound[k] = upper[k] - spacing / 2.0
         k = np.flatnonzero(~box)
-        axis_b = np.einsum('eij,ej->ei', pose_b[k, :3, :3], spine[b[k]])
+        axis_b = np.matmul(pose_b[k, :3, :3], spine[b[k]][:, :, None])[..., 0]
         upper[k] = _segment_distance(
             centre_a[k] - axis_a[k], 2.0 * axis_a[k], centre_b[k] - axis_b, 2.0 * axis_b
         )
@@ -723,9 +737,12 @@ class CollisionChecker:
         return bound - thickness[a], upper
 
     @staticmethod
-    def _distance(objects: list, a: int, b: int, pose: np.ndarray) -> float:
-        """FCL distance (m; <= 0 when touching) of bodies a and b at poses (bodies, 4, 4)."""
-        for i in (a, b):
+    def _distance(objects: list, a: int, b: int, pose: np.ndarray, box: bool = False) -> float:
+        """FCL distance (m; <= 0 when touching) of bodies a and b at poses (bodies, 4, 4).
+
+        box: b is an obstacle box, whose FCL object is placed once (`_fixed_box`).
+        """
+        for i in (a,) if box else (a, b):
             objects[i].setTransform(fcl.Transform(pose[i, :3, :3], pose[i, :3, 3]))
         return fcl.distance(objects[a], objects[b])
 
@@ -746,15 +763,23 @@ class CollisionChecker:
     def axis_distances(self, frames: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """Distances (S, bodies, 6) of body centres (S, bodies, 3) from each arm joint's axis.
 
-        frames: the model's arm_frames (S, 7, 4, 4) at those samples.
+        frames: the model's arm_frames (S, 7, 4, 4) at those samples. With c a centre, o a
+        point on the axis and d its direction, the squared distance |c - o|^2 - ((c - o).d)^2
+        is expanded into products of c with all axes at once; AXIS_ROUNDING covers the
+        rounding of the expanded form, so the result is never below the true distance.
         """
         frames = frames[:, 1:]  # each arm joint's child link, where its axis is fixed
-        directions = np.einsum('sjik,jk->sji', frames[:, :, :3, :3], self.axis_directions)
-        offset = centres[:, :, None, :] - frames[:, None, :, :3, 3]  # (S, bodies, 6, 3)
-        along = np.einsum('sbjk,sjk->sbj', offset, directions)
-        return np.sqrt(
-            np.maximum(np.einsum('sbjk,sbjk->sbj', offset, offset) - along * along, 0.0)
+        directions = np.matmul(frames[:, :, :3, :3], self.axis_directions[:, :, None])[..., 0]
+        origins = frames[:, :, :3, 3]  # (S, 6, 3)
+        on_axis = np.sum(origins * directions, axis=-1)[:, None]  # (S, 1, 6)
+        along = centres @ directions.transpose(0, 2, 1) - on_axis
+        squared = (
+            np.sum(centres * centres, axis=-1)[:, :, None]
+            - 2.0 * centres @ origins.transpose(0, 2, 1)
+            + np.sum(origins * origins, axis=-1)[:, None]
+            - along * along
         )
+        return np.sqrt(np.maximum(squared, 0.0)) + AXIS_ROUNDING
 
     def _search(self, bodies, objects, pairs, q, grid, times) -> CheckStats:
         """Check the pairs on their segments by intervals of the grid, cut where needed."""
@@ -787,26 +812,39 @@ class CollisionChecker:
         geometry = body_geometry(bodies)
         radius, half = geometry[0], geometry[3]
         poses = np.empty((len(q), len(bodies), 4, 4))
-        near = np.empty((len(q), len(bodies), len(self.axes)))
+        # The bodies a joint moves; the others keep their place (no sweep, no axis distances).
+        moving = np.flatnonzero(fixed.any(axis=1))
+        column = np.full(len(bodies), len(moving))  # into the moving bodies' terms, then 0
+        column[moving] = np.arange(len(moving))
+        near = np.empty((len(q), len(moving), len(self.axes)))
         placed = np.zeros(len(q), dtype=bool)
         travel = _travel(q)
         known = {}  # FCL distances by (pair, sample)
         found, bounded = [], 0
         while len(pending):
             p, start, end = pending.T
-            new = np.unique(start[~placed[start]])
+            wanted = np.zeros(len(q), dtype=bool)
+            wanted[start] = True
+            new = np.flatnonzero(wanted & ~placed)
             if len(new):
                 frames = self.model.arm_frames(q[new])
                 poses[new] = self._poses(bodies, q[new], frames)
-                near[new] = self.axis_distances(frames, poses[new, :, :3, 3])
+                near[new] = self.axis_distances(frames, poses[new[:, None], moving, :3, 3])
                 placed[new] = True
             a, b = first[p], second[p]
             # Per interval and body (many pairs share both), then per pair.
             spans, which = np.unique(start * len(q) + end, return_inverse=True)
             first_sample, last_sample = spans // len(q), spans % len(q)
             moved = (travel[last_sample] - travel[first_sample])[:, None, :]
-            terms = _sweep(moved, fixed[None], near[first_sample], radius[None, :, None])
-            sweep = np.sum((terms[which, a] + terms[which, b]) * own[p], axis=-1)
+            terms = _sweep(
+                moved, fixed[None, moving], near[first_sample], radius[None, moving, None]
+            )
+            terms = np.concatenate([terms, np.zeros((len(spans), 1, len(self.axes)))], axis=1)
+            # against an obstacle (which does not move, and no joint moves both) it is a's
+            sweep = np.sum(terms, axis=-1)[which, column[a]]
+            k = np.flatnonzero(~box[p])
+            both = terms[which[k], column[a[k]]] + terms[which[k], column[b[k]]]
+            sweep[k] = np.sum(both * own[p[k]], axis=-1)
             # Bounding balls first (cheap), then spines for the pairs the balls do not settle.
             offset = poses[start, a, :3, 3] - poses[start, b, :3, 3]
             outside = np.maximum(np.abs(offset) - half[b], 0.0)
@@ -832,9 +870,10 @@ class CollisionChecker:
             unsure = np.flatnonzero((bound - sweep <= keep) & ~(long & (upper - sweep <= keep)))
             split = long & (bound - sweep <= keep) & (upper - sweep <= keep)
             distance = bound
-            for e, key in zip(unsure, zip(p[unsure].tolist(), start[unsure].tolist())):
+            asked = zip(p[unsure].tolist(), start[unsure].tolist())
+            for e, i, k, key in zip(unsure, a[unsure].tolist(), b[unsure].tolist(), asked):
                 if key not in known:
-                    known[key] = self._distance(objects, a[e], b[e], poses[key[1]])
+                    known[key] = self._distance(objects, i, k, poses[key[1]], box[key[0]])
                 distance[e] = known[key]
             hit = np.zeros(len(p), dtype=bool)
             hit[unsure] = distance[unsure] <= keep[unsure]
@@ -897,6 +936,20 @@ def body_geometry(bodies: list) -> tuple:
             [np.array(b.shape.dimensions) / 2.0 if b.link is None else np.zeros(3) for b in bodies]
         ),
     )
+
+
+def placed(frames: np.ndarray, bodies: list) -> np.ndarray:
+    """Poses (S, bodies, 4, 4) of bodies in the base frame, given arm_frames (S, 7, 4, 4).
+
+    Each body's pose is its offset in its frame: all of them in one matrix product, the frames
+    side by side times a block matrix holding each body's offset in its frame's rows.
+    """
+    count, slots = len(bodies), frames.shape[1]
+    blocks = np.zeros((4 * slots, 4 * count))
+    for i, body in enumerate(bodies):
+        blocks[4 * body.frame : 4 * body.frame + 4, 4 * i : 4 * i + 4] = body.offset
+    side_by_side = frames.transpose(0, 2, 1, 3).reshape(-1, 4 * slots)
+    return (side_by_side @ blocks).reshape(len(frames), 4, count, 4).transpose(0, 2, 1, 3)
 
 
 def _segment_distance(p1, d1, p2, d2) -> np.ndarray:
@@ -970,11 +1023,14 @@ def _segments(lo: int, hi: int, overrides: list, clearance: float) -> list:
     return out
 
 
+def _cross_matrix(axis: np.ndarray) -> np.ndarray:
+    """The 3x3 matrix K with K v = axis x v."""
+    return np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+
+
 def _turn(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """Rotations (M, 4, 4) by angles (M,) about a unit axis (Rodrigues' formula)."""
-    cross = np.array(
-        [[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]]
-    )
+    cross = _cross_matrix(axis)
     turn = np.zeros((len(angles), 4, 4))
     turn[:, :3, :3] = (
         np.eye(3)
@@ -996,7 +1052,7 @@ def _fixed_box(name: str, centre, size) -> tuple:
     pose = _translation(centre)
     shape = Shape(name, 'box', tuple(float(v) for v in size), pose)
     body = _Body(name, shape, None, np.zeros(len(JOINT_NAMES)), 0, pose)
-    return body, fcl.CollisionObject(shape.geometry())
+    return body, fcl.CollisionObject(shape.geometry(), fcl.Transform(pose[:3, 3]))
 
 
 def _translation(position) -> np.ndarray:

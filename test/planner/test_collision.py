@@ -263,6 +263,24 @@ def test_sweep_bound_is_never_below_the_true_displacement(checker, fetch):
     assert worst > 0.2  # the bound is not vacuous
 
 
+def test_axis_distances_are_never_below_the_exact_ones(checker):
+    """The expanded form, padded by AXIS_ROUNDING, against |(c - o) x d| per joint axis."""
+    arm = kinematics.load_arm(URDF)
+    q = kinematics.random_configurations(arm, 200, np.random.default_rng(8))
+    frames = checker.model.arm_frames(q)
+    rng = np.random.default_rng(9)
+    centres = np.concatenate(  # points anywhere in reach, and points on every axis
+        [rng.uniform(-1.0, 1.0, size=(200, 5, 3)), frames[:, 1:, :3, 3]], axis=1
+    )
+    got = checker.axis_distances(frames, centres)
+    for j in range(6):
+        origin = frames[:, j + 1, :3, 3]
+        direction = frames[:, j + 1, :3, :3] @ checker.axis_directions[j]
+        exact = np.linalg.norm(np.cross(centres - origin[:, None], direction[:, None]), axis=-1)
+        assert np.all(got[..., j] >= exact)
+        assert np.all(got[..., j] <= exact + 2.0 * collision.AXIS_ROUNDING)
+
+
 # --- real fetches -------------------------------------------------------------------------
 
 
