@@ -262,10 +262,11 @@ class ArmModel:
         """
         bound = np.zeros(len(JOINT_NAMES))
         path = self.chain_to(link)
+        offsets = [math.hypot(*joint.origin[:3, 3]) for joint in path] + [0.0]
+        below = np.cumsum(offsets[::-1])[::-1]  # below[i]: the offsets from joint i on
         for i, joint in enumerate(path):
             if joint.name in JOINT_NAMES:
-                below = sum(float(np.linalg.norm(j.origin[:3, 3])) for j in path[i + 1 :])
-                bound[JOINT_NAMES.index(joint.name)] = below + extent
+                bound[JOINT_NAMES.index(joint.name)] = below[i + 1] + extent
         return bound
 
 
@@ -518,12 +519,18 @@ class CollisionChecker:
         objects = self.objects + [fcl.CollisionObject(carried.shape.geometry())] + obstacle_objects
         part, obstacle = len(self.bodies), len(self.bodies) + 1
         held = self._poses(bodies, q[[grasp, release]])
+        # the part's bounding ball against the boxes spares FCL those far from it
+        radius, half = carried.shape.bounding_radius, body_geometry(obstacles)[3]
+        apart = held[:, part, None, :3, 3] - held[:, obstacle:, :3, 3]
+        outside = np.maximum(np.abs(apart) - half, 0.0)
+        near = np.linalg.norm(outside, axis=-1) - radius <= c  # (2, obstacles)
         everywhere = _segments(0, end, [], c)
         for k in range(obstacle, len(bodies)):
             # the workcell's boxes and the parts in storage support a part; a staged one never
             support = k < obstacle + supports
             picked, placed = (
-                support and self._distance(objects, part, k, pose, True) <= c for pose in held
+                support and close and self._distance(objects, part, k, pose, True) <= c
+                for pose, close in zip(held, near[:, k - obstacle])
             )
             loose, firm = [], []  # part exempt; gripper at zero clearance
             if picked:
@@ -688,10 +695,10 @@ class CollisionChecker:
         slot = next((s for s in spec.slots if s.name == trajectory.slot), None)
         if slot is None:
             raise PlanningError(f"part '{spec.name}' has no slot '{trajectory.slot}'")
-        in_slot = kinematics.pose(
-            slot.position + np.array([0.0, 0.0, spec.size[2] / 2.0]), [0.0, 0.0, slot.yaw]
-        )
-        tool = self.model.link_poses(at_grasp[None])[TOOL_LINK][0]
+        in_slot = _turn(AXIS_Z, np.array([slot.yaw]))[0]
+        in_slot[:3, 3] = slot.position + np.array([0.0, 0.0, spec.size[2] / 2.0])
+        frame, pose = self.model.placements[TOOL_LINK]
+        tool = self.model.arm_frames(at_grasp[None])[0, frame] @ pose
         shape = Shape(
             f'carried {spec.name}', 'box', tuple(spec.size), np.linalg.inv(tool) @ in_slot
         )
@@ -703,7 +710,7 @@ class CollisionChecker:
         frames: the model's arm_frames at q, if known.
         """
         frames = self.model.arm_frames(q) if frames is None else frames
-        return placed(frames, bodies)
+        return frame_poses(frames, bodies)
 
     @staticmethod
     def bounds(pose_a, pose_b, geometry, a, b, box) -> tuple:
@@ -816,6 +823,8 @@ class CollisionChecker:
         moving = np.flatnonzero(fixed.any(axis=1))
         column = np.full(len(bodies), len(moving))  # into the moving bodies' terms, then 0
         column[moving] = np.arange(len(moving))
+        still = np.flatnonzero(~fixed.any(axis=1))
+        riding, resting = [bodies[i] for i in moving], np.stack([bodies[i].offset for i in still])
         near = np.empty((len(q), len(moving), len(self.axes)))
         placed = np.zeros(len(q), dtype=bool)
         travel = _travel(q)
@@ -828,7 +837,8 @@ class CollisionChecker:
             new = np.flatnonzero(wanted & ~placed)
             if len(new):
                 frames = self.model.arm_frames(q[new])
-                poses[new] = self._poses(bodies, q[new], frames)
+                poses[new[:, None], moving] = frame_poses(frames, riding)
+                poses[new[:, None], still] = resting  # in the base frame (frame 0)
                 near[new] = self.axis_distances(frames, poses[new[:, None], moving, :3, 3])
                 placed[new] = True
             a, b = first[p], second[p]
@@ -938,7 +948,7 @@ def body_geometry(bodies: list) -> tuple:
     )
 
 
-def placed(frames: np.ndarray, bodies: list) -> np.ndarray:
+def frame_poses(frames: np.ndarray, bodies: list) -> np.ndarray:
     """Poses (S, bodies, 4, 4) of bodies in the base frame, given arm_frames (S, 7, 4, 4).
 
     Each body's pose is its offset in its frame: all of them in one matrix product, the frames
