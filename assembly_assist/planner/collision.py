@@ -511,9 +511,9 @@ class CollisionChecker:
             return (
                 self.bodies + obstacles,
                 self.objects + obstacle_objects,
-                _cut(self._free_pairs(len(obstacles), end), first, last),
+                self._free_pairs(len(obstacles), first, last),
             )
-        pairs = self._free_pairs(0, end)  # the arm's own
+        pairs = self._free_pairs(0, 0, end)  # the arm's own
         carried = self._part_body(trajectory, q[grasp])
         bodies = self.bodies + [carried] + obstacles
         objects = self.objects + [fcl.CollisionObject(carried.shape.geometry())] + obstacle_objects
@@ -574,7 +574,7 @@ class CollisionChecker:
         return self._search(
             self.bodies + obstacles,
             self.objects + obstacle_objects,
-            self._free_pairs(len(obstacles), end),
+            self._free_pairs(len(obstacles), 0, end),
             np.asarray(trajectory.positions, dtype=np.float64),
             grid,
             trajectory.times,
@@ -643,15 +643,16 @@ class CollisionChecker:
             found.append(_fixed_box(f'{name} in {label}', centre, size))
         return found
 
-    def _free_pairs(self, obstacles: int, end: int) -> list:
+    def _free_pairs(self, obstacles: int, first: int, last: int) -> list:
         """Pairs of a motion without a part: the arm's own, and moving bodies to obstacles.
 
-        obstacles: how many obstacle bodies follow the arm's; end: the last sample.
+        obstacles: how many obstacle bodies follow the arm's; all keep the clearance on
+        samples first..last (one segment, shared).
         """
-        c = self.clearance
-        pairs = [(i, k, False, [(0, end, c)]) for i, k in self.self_pairs]
+        segments = [(first, last, self.clearance)]
+        pairs = [(i, k, False, segments) for i, k in self.self_pairs]
         return pairs + [
-            (i, len(self.bodies) + k, True, [(0, end, c)])
+            (i, len(self.bodies) + k, True, segments)
             for k in range(obstacles)
             for i in self.moving
         ]
@@ -672,19 +673,15 @@ class CollisionChecker:
                 for a, b, box, segments in pairs
                 if a in self.turning or (not box and b in self.turning)
             ]
-        shifted = [
-            (a, b, box, [(lo - first, hi - first, keep) for lo, hi, keep in segments])
-            for a, b, box, segments in pairs
-        ]
-        marks = {w.index - first for w in trajectory.waypoints if first <= w.index <= last}
-        grid = np.array(sorted(set(range(0, last - first + 1, STEP)) | marks | {last - first}))
+        marks = {w.index for w in trajectory.waypoints if first <= w.index <= last}
+        grid = np.array(sorted(set(range(first, last + 1, STEP)) | marks | {last}))
         return self._search(
             bodies,
             objects,
-            shifted,
-            np.asarray(trajectory.positions[first : last + 1], dtype=np.float64),
+            pairs,
+            np.asarray(trajectory.positions, dtype=np.float64),
             grid,
-            trajectory.times[first : last + 1],
+            trajectory.times,
         )
 
     def _part_body(self, trajectory: Trajectory, at_grasp: np.ndarray) -> _Body:
