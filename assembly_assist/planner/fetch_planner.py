@@ -2170,6 +2170,8 @@ def scaled(limits: Limits, factor: float) -> Limits:
 
     A rest-to-rest segment within them takes exactly 1/factor as long.
     """
+    if factor == 1.0:
+        return limits
     return Limits(
         lower=limits.lower,
         upper=limits.upper,

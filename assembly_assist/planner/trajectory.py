@@ -109,21 +109,26 @@ def segment(
     """
     dofs = len(start)
     parameters = ruckig.InputParameter(dofs)
-    parameters.current_position = list(map(float, start))
-    parameters.target_position = list(map(float, goal))
+    parameters.current_position = _floats(start)
+    parameters.target_position = _floats(goal)
     if current_velocity is not None:
-        parameters.current_velocity = list(map(float, current_velocity))
+        parameters.current_velocity = _floats(current_velocity)
     if current_acceleration is not None:
-        parameters.current_acceleration = list(map(float, current_acceleration))
+        parameters.current_acceleration = _floats(current_acceleration)
     if target_velocity is not None:
-        parameters.target_velocity = list(map(float, target_velocity))
+        parameters.target_velocity = _floats(target_velocity)
     if target_acceleration is not None:
-        parameters.target_acceleration = list(map(float, target_acceleration))
-    parameters.max_velocity = list(map(float, limits.velocity))
-    parameters.max_acceleration = list(map(float, limits.acceleration))
-    parameters.max_jerk = list(map(float, limits.jerk))
+        parameters.target_acceleration = _floats(target_acceleration)
+    parameters.max_velocity = _floats(limits.velocity)
+    parameters.max_acceleration = _floats(limits.acceleration)
+    parameters.max_jerk = _floats(limits.jerk)
     parameters.duration_discretization = ruckig.DurationDiscretization.Discrete
     return _calculate(parameters, dofs, period)
+
+
+def _floats(values) -> list:
+    """Values as a list of Python floats (what ruckig's parameters take)."""
+    return np.asarray(values, dtype=np.float64).tolist()
 
 
 def _calculate(parameters: ruckig.InputParameter, dofs: int, period: float) -> ruckig.Trajectory:
