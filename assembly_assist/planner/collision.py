@@ -717,10 +717,14 @@ class CollisionChecker:
         obstacle box the spine is sampled at SPINE_POINTS points: the nearest point's distance
         to the box, less half the spacing and the thickness, is a lower bound, and without
         those an upper bound. Between two bodies: the distance of their spines, less both
-        thicknesses (lower) or not (upper). geometry: body_geometry of the bodies; a, b (E,)
-        their indices, box (E,) whether b is an obstacle box.
+        thicknesses (lower) or not (upper). A box against an obstacle box (the carried part)
+        also has the separation of their bounding boxes, in the base frame and in its own, as
+        a lower bound (the gaps between the two boxes' extents along three axes bound their
+        distance from below; exact for boxes parallel to the obstacle). geometry:
+        body_geometry of the bodies; a, b (E,) their indices, box (E,) whether b is an
+        obstacle box.
         """
-        _, spine, thickness, half = geometry
+        _, spine, thickness, half, sizes = geometry
         axis_a = np.matmul(pose_a[:, :3, :3], spine[a][:, :, None])[..., 0]
         centre_a, centre_b = pose_a[:, :3, 3], pose_b[:, :3, 3]
         bound = np.empty(len(a))
@@ -738,7 +742,24 @@ class CollisionChecker:
             centre_a[k] - axis_a[k], 2.0 * axis_a[k], centre_b[k] - axis_b, 2.0 * axis_b
         )
         bound[k] = upper[k] - thickness[b[k]]
-        return bound - thickness[a], upper
+        lower = bound - thickness[a]
+        k = np.flatnonzero(box & sizes[a].any(axis=1))
+        if len(k):
+            turn, gap = pose_a[k, :3, :3], centre_a[k] - centre_b[k]
+            own, other = sizes[a[k]], half[b[k]]
+            extent = np.abs(turn)  # a's half sizes along the base axes, b's along a's
+            in_base = np.abs(gap) - other - np.matmul(extent, own[:, :, None])[..., 0]
+            in_own = (
+                np.abs(np.matmul(gap[:, None], turn)[:, 0])
+                - own
+                - np.matmul(other[:, None], extent)[:, 0]
+            )
+            separated = np.maximum(
+                np.linalg.norm(np.maximum(in_base, 0.0), axis=-1),
+                np.linalg.norm(np.maximum(in_own, 0.0), axis=-1),
+            )
+            lower[k] = np.maximum(lower[k], separated)
+        return lower, upper
 
     @staticmethod
     def _distance(objects: list, a: int, b: int, pose: np.ndarray, box: bool = False) -> float:
@@ -933,15 +954,20 @@ def check_storage(parts: dict, task: str) -> None:
 
 
 def body_geometry(bodies: list) -> tuple:
-    """Bounding radii (B,), spines (B, 3), their thicknesses (B,), obstacle half sizes (B, 3)."""
+    """Shapes of bodies for `CollisionChecker.bounds`, each an array over the bodies.
+
+    Bounding radii (B,), spines (B, 3), their thicknesses (B,), the obstacles' half sizes
+    (B, 3), and the half sizes (B, 3) of the boxes that move (the carried part); 0 elsewhere.
+    """
     spines = [b.shape.spine for b in bodies]
+    halves = [np.array(b.shape.dimensions) / 2.0 for b in bodies]
+    moving_boxes = [b.shape.kind == 'box' and b.link is not None for b in bodies]
     return (
         np.array([b.shape.bounding_radius for b in bodies]),
         np.array([s[0] for s in spines]),
         np.array([s[1] for s in spines]),
-        np.array(
-            [np.array(b.shape.dimensions) / 2.0 if b.link is None else np.zeros(3) for b in bodies]
-        ),
+        np.array([h if b.link is None else np.zeros(3) for b, h in zip(bodies, halves)]),
+        np.array([h if box else np.zeros(3) for h, box in zip(halves, moving_boxes)]),
     )
 
 
