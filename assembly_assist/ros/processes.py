@@ -36,14 +36,23 @@ def start_process(cmd, env=None, **kwargs):
     return subprocess.Popen(cmd, env=env, start_new_session=True, **kwargs)
 
 
-def stop_process(proc, timeout=10.0):
-    """SIGINT to ``proc``'s process group, then SIGKILL after ``timeout`` s; its exit code."""
+def stop_process(proc, timeout=10.0, last=signal.SIGKILL):
+    """SIGINT to ``proc``'s process group, then ``last`` after ``timeout`` s; its exit code.
+
+    A ``last`` other than SIGKILL (SIGABRT: a process with faulthandler enabled prints every
+    thread's traceback) gets 5 s before SIGKILL follows.
+    """
     if proc.poll() is None:
         _signal_group(proc, signal.SIGINT)
         try:
             return proc.wait(timeout)
         except subprocess.TimeoutExpired:
-            _signal_group(proc, signal.SIGKILL)
+            _signal_group(proc, last)
+        if last != signal.SIGKILL:
+            try:
+                return proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                _signal_group(proc, signal.SIGKILL)
     return proc.wait()
 
 

@@ -4,6 +4,7 @@ Every ROS process of the tests keeps DDS on loopback; each test module picks its
 (``DOMAIN_ID = module_domain(offset)`` at its top) for its probe and the processes it starts.
 """
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -26,6 +27,7 @@ def node_env(domain_id):
     env = local_ros_env(domain_id=domain_id)
     env['PATH'] = os.path.dirname(sys.executable) + os.pathsep + env.get('PATH', '')
     env['PYTHONUNBUFFERED'] = '1'
+    env['PYTHONFAULTHANDLER'] = '1'  # a node that does not stop prints where it hangs
     return env
 
 
@@ -57,8 +59,9 @@ class NodeProcess:
         raise AssertionError('no VmRSS')
 
     def stop(self, timeout=10.0):
+        """SIGINT, and after ``timeout`` s SIGABRT: its threads' tracebacks go to the log."""
         try:
-            return stop_process(self.proc, timeout)
+            return stop_process(self.proc, timeout, last=signal.SIGABRT)
         finally:
             self.log.close()
 
