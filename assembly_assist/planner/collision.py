@@ -71,8 +71,9 @@ STEP = 50
 PARTS = 4
 #: Points along a shape's spine for the lower bound of its distance to an obstacle box.
 SPINE_POINTS = 9
-#: Added to a body's computed distance from a joint axis (m): more than that computation's
-#: rounding error (sqrt of a few ulps of the squared distances, ~1e-7 m at 2 m from the base).
+#: Added to a body's computed distance from a joint axis (m): more than the rounding of the
+#: expanded form (`axis_distances`; measured below 1e-13 m, at worst the square root of a few
+#: ulps of the squared terms, some 3e-8 m, for a centre next to an axis).
 AXIS_ROUNDING = 1e-6
 #: Links the carried part is never checked against: they hold it.
 HOLDING_LINKS = ('j2n6s300_link_6', 'j2n6s300_end_effector') + tuple(
@@ -523,14 +524,14 @@ class CollisionChecker:
         radius, half = carried.shape.bounding_radius, body_geometry(obstacles)[3]
         apart = held[:, part, None, :3, 3] - held[:, obstacle:, :3, 3]
         outside = np.maximum(np.abs(apart) - half, 0.0)
-        near = np.linalg.norm(outside, axis=-1) - radius <= c  # (2, obstacles)
+        in_reach = np.linalg.norm(outside, axis=-1) - radius <= c  # (2, obstacles)
         everywhere = _segments(0, end, [], c)
         for k in range(obstacle, len(bodies)):
             # the workcell's boxes and the parts in storage support a part; a staged one never
             support = k < obstacle + supports
             picked, placed = (
                 support and close and self._distance(objects, part, k, pose, True) <= c
-                for pose, close in zip(held, near[:, k - obstacle])
+                for pose, close in zip(held, in_reach[:, k - obstacle])
             )
             loose, firm = [], []  # part exempt; gripper at zero clearance
             if picked:
@@ -899,9 +900,9 @@ class CollisionChecker:
             split = long & (bound - sweep <= keep) & (upper - sweep <= keep)
             distance = bound
             asked = zip(p[unsure].tolist(), start[unsure].tolist())
-            for e, i, k, key in zip(unsure, a[unsure].tolist(), b[unsure].tolist(), asked):
+            for e, i, j, key in zip(unsure, a[unsure].tolist(), b[unsure].tolist(), asked):
                 if key not in known:
-                    known[key] = self._distance(objects, i, k, poses[key[1]], box[key[0]])
+                    known[key] = self._distance(objects, i, j, poses[key[1]], box[key[0]])
                 distance[e] = known[key]
             hit = np.zeros(len(p), dtype=bool)
             hit[unsure] = distance[unsure] <= keep[unsure]
