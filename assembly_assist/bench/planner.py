@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 from assembly_assist.io.resources import ARM_URDF, bundled_path
 from assembly_assist.planner import kinematics
-from assembly_assist.planner.collision import CollisionChecker
+from assembly_assist.planner.collision import CollisionChecker, CollisionError
 from assembly_assist.planner.errors import PlanningError
 from assembly_assist.planner.fetch_planner import HANDOVER, FetchPlanner, FetchTrajectory
 from assembly_assist.planner.kinematics import IKError, IKSettings
@@ -305,19 +305,22 @@ def print_random_starts(planner: FetchPlanner) -> None:
         if not kinematics.near_singular(q, margin)
     ][:RANDOM_STARTS]
     part = next(iter(planner.parts))
-    durations, times, refused = [], [], 0
+    durations, times, refused, at_start = [], [], 0, 0
     for start in starts:
         begun = time.perf_counter()
         try:
             durations.append(planner.plan(part, start, slot=0).duration)
-        except PlanningError:
-            refused += 1  # a random start may itself touch the table or the rack
+        except PlanningError as exc:
+            refused += 1
+            # a random start may itself touch the table, the rack or the arm
+            at_start += isinstance(exc, CollisionError) and exc.time == 0.0
             continue
         times.append(1e3 * (time.perf_counter() - begun))
     print(
         f'task {planner.task}: {part} from {len(starts)} random starts ({refused} refused by '
-        f'a check): duration {min(durations):.2f}..{max(durations):.2f} s (median '
-        f'{np.median(durations):.2f}), planning {np.median(times):.1f} ms median'
+        f'a check, {at_start} of them where the arm starts): duration '
+        f'{min(durations):.2f}..{max(durations):.2f} s (median {np.median(durations):.2f}), '
+        f'planning {np.median(times):.1f} ms median'
     )
 
 

@@ -581,6 +581,22 @@ class CollisionChecker:
             trajectory.times,
         )
 
+    def check_state(self, q, staged: tuple = (), grasped: str | None = None) -> CheckStats:
+        """Check the arm at joints q (6,) as a fetch's free segment starts; raise CollisionError.
+
+        The pairs of the free segment (`scene`): the arm's own, and the arm against the
+        workcell's obstacles, the parts in storage when grasped is taken, and the staged parts.
+        """
+        obstacles, obstacle_objects, _ = self.obstacles_with(staged, grasped)
+        return self._search(
+            self.bodies + obstacles,
+            self.objects + obstacle_objects,
+            self._free_pairs(len(obstacles), 0, 0),
+            np.asarray(q, dtype=np.float64).reshape(1, -1),
+            np.array([0]),
+            np.zeros(1),
+        )
+
     def obstacles_with(self, staged: tuple, grasped: str | None = None) -> tuple:
         """Obstacle bodies and FCL objects, and how many of the first may support a part.
 

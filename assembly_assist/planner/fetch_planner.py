@@ -1232,7 +1232,7 @@ class FetchPlanner:
                 break
             trajectory = trajectory or found
         if isinstance(trajectory, Refusal):
-            raise trajectory.error()
+            raise self._start_refusal(begin, placed, spec.slots[index]) or trajectory.error()
         if slot is None:
             self.next_slot[part] = (index + 1) % len(spec.slots)
         return trajectory
@@ -1381,6 +1381,21 @@ class FetchPlanner:
                 refusal = Refusal(error, again)
                 return (refusal, None) if k == 0 else (None, refusal)
         return None, None
+
+    def _start_refusal(self, begin: np.ndarray, staged: tuple, slot: Slot):
+        """A check's PlanningError on the arm where it starts (then no fetch can pass), or None.
+
+        Asked only when a fetch is refused, since that refusal may name a later sample of the
+        fastest chains (their fixed parts are judged first): a check with check_state judges
+        the start alone, as the free segment's first sample (its error names t = 0).
+        """
+        for check in self.checks:
+            if hasattr(check, 'check_state'):
+                try:
+                    check.check_state(begin, staged, slot.name)
+                except PlanningError as exc:
+                    return exc
+        return None
 
     def _free_refusal(self, trajectory: FetchTrajectory) -> Refusal | None:
         """The first check's Refusal of a fetch whose fixed part they accept, None if none.

@@ -313,6 +313,37 @@ def test_an_obstacle_in_the_way_of_a_fetch_is_caught(shelf_planner, fetch):
     assert isinstance(error, PlanningError)
 
 
+def test_a_state_is_checked_as_a_free_segment_starts(checker, shelf_planner, fetch):
+    """check_state judges one configuration by the free segment's pairs, staged parts too."""
+    home = shelf_planner.workcell.home
+    assert checker.check_state(home).samples == 1
+    with pytest.raises(CollisionError, match='table') as caught:
+        checker.check_state([2.0, 5.11, 2.98, 4.36, 0.67, 0.66])  # link 3 on the table
+    assert caught.value.time == 0.0
+    middle = fetch.waypoint('pre_grasp').index // 2
+    tool = kinematics.forward(shelf_planner.arm, fetch.positions[middle])[:3, 3]
+    block = Obstacle('block', tool, np.array([0.02, 0.02, 0.02]))  # some samples clear of it
+    blocked = CollisionChecker(
+        shelf_planner.arm, with_obstacles(shelf_planner.workcell, [block]), 'shelf_game'
+    )
+
+
+    def obstacle_named(check, *args):
+        try:
+            check(*args)
+        except CollisionError as exc:
+            return exc.obstacle
+        return None
+
+    verdicts = set()
+    for sample in range(0, fetch.waypoint('pre_grasp').index + 1, 10):  # the free segment's
+        expected = obstacle_named(blocked.check_range, fetch, sample, sample)
+        at = fetch.positions[sample]
+        assert obstacle_named(blocked.check_state, at, fetch.staged, fetch.slot) == expected
+        verdicts.add(expected)
+    assert verdicts == {None, 'block'}
+
+
 def test_a_range_check_gives_the_whole_checks_verdict_on_its_samples(shelf_planner, fetch):
     """A block in the carry's way: each sample range is judged as brute force judges it."""
     lift, release = fetch.waypoint('lift').index, fetch.waypoint('release').index

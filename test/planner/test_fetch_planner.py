@@ -227,6 +227,18 @@ def test_plan_home_refuses_a_bad_start(planner):
         planner.plan_home([1.0, 2.0, 3.0])
 
 
+#: Joints where link 3 lies on the table (from random_configurations, rounded).
+ON_THE_TABLE = [2.0, 5.11, 2.98, 4.36, 0.67, 0.66]
+
+
+def test_a_fetch_from_a_start_in_collision_names_the_start(planner, fresh):
+    """Not the first refused chain's later sample: no fetch from there could pass."""
+    with pytest.raises(CollisionError, match='link_3 touches table at t = 0.00 s') as caught:
+        planner.plan('long_column', ON_THE_TABLE, slot=0)
+    assert caught.value.time == 0.0
+    assert planner.next_slot['long_column'] == 0  # nothing changed
+
+
 def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planner, fresh):
     rng = np.random.default_rng(3)
     spec = planner.parts['long_column']
