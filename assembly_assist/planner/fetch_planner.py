@@ -167,8 +167,12 @@ ASSEMBLY_TRIES = 8
 ROTATIONS_TRIED = 4
 #: Validated candidates offered to the checks (collisions) in turn, fastest first. With 4,
 #: the long board's fetch to tray_3 chained from tray_2 had its first passing chain after
-#: four refused ones (they bring its far end within the clearance of the person).
-CHECKED_TRIES = 6
+#: four refused ones (they bring its far end within the clearance of the person). With 6,
+#: 8 of 37 random collision-free starts of the shelf game's short column (slot 0) were
+#: refused, a finger near the long column next to it at the pre-grasp of the fastest
+#: candidates from there; with 24 none is (nor any of the long column's 38), and the 144 fetches
+#: of `bench planner`, and the work of a plan from home, are the same as with 6.
+CHECKED_TRIES = 24
 #: Samples of a candidate's carry segment checked for tilt while choosing (validate: all).
 TILT_SAMPLES = 25
 #: Tool rotations whose poses the random-restart IK solves (`ik_rotations`): the columns'

@@ -239,6 +239,16 @@ def test_a_fetch_from_a_start_in_collision_names_the_start(planner, fresh):
     assert planner.next_slot['long_column'] == 0  # nothing changed
 
 
+def test_a_start_whose_fastest_candidates_are_refused_gets_a_later_one(planner, fresh):
+    """From here the fastest candidates bring a finger within 6.2 mm of the long column beside
+    the short one; one offered later serves (with CHECKED_TRIES 6 the fetch was refused)."""
+    start = [3.25, 3.58, 5.18, 2.75, 5.61, 3.86]
+    trajectory = planner.plan('short_column', start, slot=0)
+    planner.validate(trajectory)
+    for check in planner.checks:
+        check(trajectory)
+
+
 def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planner, fresh):
     rng = np.random.default_rng(3)
     spec = planner.parts['long_column']
