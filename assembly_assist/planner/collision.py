@@ -65,8 +65,10 @@ from assembly_assist.planner.workcell import PartType, Workcell, WorkcellError
 
 #: Finger joint angle of the collision model (rad): 0 is open in kinova-ros.
 FINGER_ANGLE = 0.0
-#: Samples between checked samples before any cut (0.5 s at 100 Hz).
-STEP = 50
+#: Samples between checked samples before any cut (0.25 s at 100 Hz). Against 50, alternating
+#: on the bundled fetches: a whole fetch's check as fast, a free segment's 10-15 % faster (it
+#: ends next to the stored parts, where pairs are cut down to neighbouring samples).
+STEP = 25
 #: Pieces an unsettled interval is cut into.
 PARTS = 4
 #: Points along a shape's spine for the lower bound of its distance to an obstacle box.
