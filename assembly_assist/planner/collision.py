@@ -454,12 +454,18 @@ class CollisionChecker:
         """Raise CollisionError if the fetch comes within the clearance of anything."""
         self.check(trajectory)
 
-    def check_range(self, trajectory: Trajectory, first: int, last: int) -> None:
+    def check_range(self, trajectory: Trajectory, first: int, last: int, hints=()) -> None:
         """Raise CollisionError if samples first..last (inclusive) of the fetch collide.
 
         The whole check's verdict on those samples alone (the range check of a FetchPlanner).
+        hints: CollisionErrors of this check on other fetches (a plan's faster chains); the
+        pairs they name that stand at every turn of the last joint (`holds_when_turned`) are
+        searched first, alone, and a collision found there is raised without the other pairs:
+        a collision of those samples, not always the earliest (the fastest chains of a slot
+        are often refused for one pair: the long column against a short column in the rack).
         """
-        self.check(trajectory, first, last)
+        suspects = {(e.body, e.obstacle) for e in hints if self.holds_when_turned(e)}
+        self.check(trajectory, first, last, suspects=suspects)
 
     def holds_when_turned(self, error: PlanningError) -> bool:
         """Whether a refusal of this check stands at every turn of the last joint.
@@ -677,12 +683,19 @@ class CollisionChecker:
         ]
 
     def check(
-        self, trajectory: Trajectory, first: int = 0, last: int | None = None, turned=False
+        self,
+        trajectory: Trajectory,
+        first: int = 0,
+        last: int | None = None,
+        turned: bool = False,
+        suspects: set = frozenset(),
     ) -> CheckStats:
         """Check samples first..last of a fetch (None: to its end); raise CollisionError.
 
         Returns what the check did. The checked samples start every STEP samples from first.
         turned: only the pairs with a body the last joint moves (`check_range_turned`).
+        suspects: (body, obstacle) labels of pairs searched first, alone, to the first round
+        that finds a collision of one of them, which is raised (`check_range`'s hints).
         """
         last = len(trajectory.times) - 1 if last is None else last
         bodies, objects, pairs = self.scene(trajectory, first, last)
@@ -694,14 +707,13 @@ class CollisionChecker:
             ]
         marks = {w.index for w in trajectory.waypoints if first <= w.index <= last}
         grid = np.array(sorted(set(range(first, last + 1, STEP)) | marks | {last}))
-        return self._search(
-            bodies,
-            objects,
-            pairs,
-            np.asarray(trajectory.positions, dtype=np.float64),
-            grid,
-            trajectory.times,
-        )
+        q = np.asarray(trajectory.positions, dtype=np.float64)
+        first_suspects = [
+            pair for pair in pairs if (bodies[pair[0]].label, bodies[pair[1]].label) in suspects
+        ]
+        if first_suspects:
+            self._search(bodies, objects, first_suspects, q, grid, trajectory.times, True)
+        return self._search(bodies, objects, pairs, q, grid, trajectory.times)
 
     def _part_body(self, trajectory: Trajectory, at_grasp: np.ndarray) -> _Body:
         """The carried part's box in the tool frame, as it stood in its slot at the grasp."""
@@ -825,8 +837,12 @@ class CollisionChecker:
         )
         return np.sqrt(np.maximum(squared, 0.0)) + AXIS_ROUNDING
 
-    def _search(self, bodies, objects, pairs, q, grid, times) -> CheckStats:
-        """Check the pairs on their segments by intervals of the grid, cut where needed."""
+    def _search(self, bodies, objects, pairs, q, grid, times, any_one=False) -> CheckStats:
+        """Check the pairs on their segments by intervals of the grid, cut where needed.
+
+        Raises CollisionError naming the earliest collision; any_one: the earliest of the
+        first round of cuts that finds one.
+        """
         first = np.array([pair[0] for pair in pairs])
         second = np.array([pair[1] for pair in pairs])
         box = np.array([pair[2] for pair in pairs])
@@ -934,6 +950,8 @@ class CollisionChecker:
             )
             nonempty = pieces[:, 2] > pieces[:, 1]
             pending, keep = pieces[nonempty], np.repeat(keep[cut], PARTS)[nonempty]
+            if found and any_one:
+                break
             if found:  # only an earlier collision can change the report
                 earlier = pending[:, 1] < min(found)[0]
                 pending, keep = pending[earlier], keep[earlier]

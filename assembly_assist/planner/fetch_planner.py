@@ -418,6 +418,8 @@ class FetchPlanner:
     speed on the fixed part alone, whose verdict, a refusal too, is remembered
     (`_fixed_refusal`), like validation's own rules by forward kinematics. Such a check must
     judge a range by its samples' positions alone, the same after whole turns of the joints.
+    One that also has holds_when_turned(error) (whether its refusal stands at every tool
+    rotation) gets the plan's refusals that do as hints: check_range(..., hints=errors).
     """
 
     def __init__(
@@ -1263,6 +1265,7 @@ class FetchPlanner:
         """
         failure = 'no candidate chain can be reached from the start within the joint limits'
         refused, offered, unturnable = None, 0, set()
+        hints = []  # refusals for bodies no tool rotation moves, for the next chains' checks
         for candidate, shift, entry, free in self._timed(
             spec, slot, destination, begin, raise_by, skip
         ):
@@ -1277,7 +1280,7 @@ class FetchPlanner:
                 )
 
             invalid, refusal = self._fixed_refusal(
-                spec, slot, destination, candidate, entry, shift, planned, staged
+                spec, slot, destination, candidate, entry, shift, planned, staged, hints
             )
             trajectory = None
             if invalid is None and refusal is None:
@@ -1289,7 +1292,7 @@ class FetchPlanner:
                     if used != entry:  # slowed, it arrives at rest: another fixed part
                         invalid, refusal = self._fixed_refusal(
                             spec, slot, destination, candidate, used, shift,
-                            lambda t=trajectory: t, staged,
+                            lambda t=trajectory: t, staged, hints,
                         )
                     if invalid is None and refusal is None:
                         self._check_structure(trajectory)
@@ -1309,6 +1312,7 @@ class FetchPlanner:
                 for c in self.checks
             ):
                 unturnable.add(id(candidate))
+                hints.append(refusal.found)
             refused = refused or refusal
             if offered == CHECKED_TRIES:
                 break
@@ -1329,6 +1333,7 @@ class FetchPlanner:
         shift: np.ndarray,
         fetch: Callable,
         staged: tuple = (),
+        hints: Sequence = (),
     ) -> tuple:
         """(validation's, a range check's) Refusal of a candidate's fixed part, None if none.
 
@@ -1342,17 +1347,23 @@ class FetchPlanner:
         there (the pairs the turn changes: the hand and fingers). A line of the fixed part
         that cannot be sampled within the joint limits is validation's refusal. fetch() gives
         the fetch itself, on which a refusal is found again when reported, to name its time
-        there.
+        there. hints: the plan's refusals of faster chains that stand at every tool rotation,
+        passed to a check with holds_when_turned (its check_range takes them as hints: it may
+        then name a later collision than the earliest; found again, the refusal names that).
         """
-        rules = [(self._check_samples, None)] + [
-            (check.check_range, getattr(check, 'check_range_turned', None))
+        rules = [(self._check_samples, None, False)] + [
+            (
+                check.check_range,
+                getattr(check, 'check_range_turned', None),
+                hasattr(check, 'holds_when_turned'),
+            )
             for check in self.checks
             if hasattr(check, 'check_range')
         ]
         rotation, turn = rotation_of(shift), rotation_key(shift)
         validated = (entry, self._check_samples, None, ())  # at every rotation (joint 6 turned)
         alone = None
-        for k, (rule, turned) in enumerate(rules):
+        for k, (rule, turned, hinted) in enumerate(rules):
             key = (entry, rule, turn, staged) if k else validated
             if key not in candidate.verdicts:
                 if alone is None:
@@ -1369,7 +1380,12 @@ class FetchPlanner:
                     for other, verdict in candidate.verdicts.items()
                 )
                 try:
-                    (turned if passed else rule)(alone, 0, len(alone.times) - 1)
+                    if passed:
+                        turned(alone, 0, len(alone.times) - 1)
+                    elif hinted and hints:
+                        rule(alone, 0, len(alone.times) - 1, hints=tuple(hints))
+                    else:
+                        rule(alone, 0, len(alone.times) - 1)
                     candidate.verdicts[key] = None
                 except PlanningError as exc:
                     candidate.verdicts[key] = exc

@@ -608,6 +608,39 @@ def test_the_turned_check_catches_the_hand_and_leaves_the_rest_to_the_first(shel
             assert checker.check_range_turned(fetch, 0, last) is None
 
 
+def test_hints_search_their_pairs_first_and_never_refuse_a_clear_range(shelf_planner, fetch):
+    """check_range's hints: a pair that refused another fetch at every tool rotation is searched
+    first, and its collision raised though another comes earlier; hints refuse no clear range."""
+    lift, release = fetch.waypoint('lift').index, fetch.waypoint('release').index
+    early, late = lift + (release - lift) // 4, lift + 3 * (release - lift) // 4
+    clear = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
+    elbow = clear.model.link_poses(fetch.positions[late][None])['j2n6s300_link_3'][0][:3, 3]
+    hand = kinematics.forward(shelf_planner.arm, fetch.positions[early])[:3, 3]
+    blocks = [
+        Obstacle('early block', hand + [0, 0, 0.03], np.array([0.04, 0.04, 0.04])),
+        Obstacle('late block', elbow, np.array([0.04, 0.04, 0.04])),
+    ]
+    checker = CollisionChecker(
+        shelf_planner.arm, with_obstacles(shelf_planner.workcell, blocks), 'shelf_game'
+    )
+    last = len(fetch.times) - 1
+
+    def refusal(hints=()):
+        with pytest.raises(CollisionError) as caught:
+            checker.check_range(fetch, 0, last, hints=hints)
+        return caught.value
+
+    earliest = refusal()
+    assert earliest.obstacle == 'early block'
+    assert earliest.time == pytest.approx(reference(checker, fetch)[1])
+    hint = CollisionError('j2n6s300_link_3', 'late block', 0.0, 0.0, checker.clearance)
+    hinted = refusal([hint])
+    assert (hinted.body, hinted.obstacle) == ('j2n6s300_link_3', 'late block')
+    assert hinted.time > earliest.time
+    assert hinted.distance <= checker.clearance
+    assert clear.check_range(fetch, 0, last, hints=[hint]) is None  # without the blocks
+
+
 def bodies_turning(checker, label):
     return any(checker.bodies[i].label == label for i in checker.turning)
 

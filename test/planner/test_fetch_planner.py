@@ -249,6 +249,31 @@ def test_a_start_whose_fastest_candidates_are_refused_gets_a_later_one(planner, 
         check(trajectory)
 
 
+def test_refusals_of_faster_chains_are_hints_to_the_next_and_change_no_fetch(planner):
+    """The long column's fastest chains are refused for one pair (it passes a short column in
+    the rack): each plan hands the refusals that stand at every tool rotation to the next
+    chains' checks, and plans the fetch it plans without them."""
+
+    class Recording(CollisionChecker):
+        def __init__(self, *args, use_hints=True):
+            super().__init__(*args)
+            self.hints, self.use_hints = [], use_hints
+
+        def check_range(self, trajectory, first, last, hints=()):
+            self.hints += list(hints)
+            return super().check_range(trajectory, first, last, hints if self.use_hints else ())
+
+    fetches = []
+    for use_hints in (True, False):
+        check = Recording(planner.arm, planner.workcell, 'shelf_game', use_hints=use_hints)
+        fresh = FetchPlanner(planner.workcell, planner.arm, 'shelf_game', checks=[check])
+        fetches.append(fresh.plan('long_column', slot=0))
+        assert check.hints and all(check.holds_when_turned(hint) for hint in check.hints)
+    hinted, plain = fetches
+    np.testing.assert_array_equal(hinted.positions, plain.positions)
+    np.testing.assert_array_equal(hinted.times, plain.times)
+
+
 def test_the_chain_is_chosen_for_the_shortest_fetch_from_the_actual_start(planner, fresh):
     rng = np.random.default_rng(3)
     spec = planner.parts['long_column']
