@@ -1337,10 +1337,13 @@ class FetchPlanner:
     ) -> tuple:
         """(validation's, a range check's) Refusal of a candidate's fixed part, None if none.
 
-        Validation's rules by forward kinematics (`_check_samples`), judged once per candidate
-        and entry speed (they judge the tool's positions and axis and the part's corners, the
-        same at every tool rotation), then each check's check_range, once per candidate, entry
-        speed, tool rotation (the rotation part of shift) and staged parts; both on the fixed
+        Each check's check_range, once per candidate, entry speed, tool rotation (the
+        rotation part of shift) and staged parts, then validation's rules by forward
+        kinematics (`_check_samples`), once per candidate and entry speed (they judge the
+        tool's positions and axis and the part's corners, the same at every tool rotation):
+        the checks first, since validation passes almost every chain (all 331 judged in
+        planning every slot of both cells to every destination) and a refused one needs no
+        validation (a chain refused by both counts as refused by the check); both on the fixed
         part alone (a trajectory from the pre-grasp, without the shift's whole turns: those
         rules judge by positions, the same after whole turns) and remembered, a refusal too. A
         check with check_range_turned that passed the chain at another rotation judges it
@@ -1351,7 +1354,9 @@ class FetchPlanner:
         passed to a check with holds_when_turned (its check_range takes them as hints: it may
         then name a later collision than the earliest; found again, the refusal names that).
         """
-        rules = [(self._check_samples, None, False)] + [
+        validate = self._check_samples
+        validated = (entry, validate, None, ())  # at every rotation (joint 6 turned)
+        rules = [
             (
                 check.check_range,
                 getattr(check, 'check_range_turned', None),
@@ -1359,12 +1364,13 @@ class FetchPlanner:
             )
             for check in self.checks
             if hasattr(check, 'check_range')
-        ]
+        ] + [(validate, None, False)]
+        if candidate.verdicts.get(validated) is not None:
+            rules = rules[-1:]  # validation's refusal, remembered
         rotation, turn = rotation_of(shift), rotation_key(shift)
-        validated = (entry, self._check_samples, None, ())  # at every rotation (joint 6 turned)
         alone = None
-        for k, (rule, turned, hinted) in enumerate(rules):
-            key = (entry, rule, turn, staged) if k else validated
+        for rule, turned, hinted in rules:
+            key = validated if rule == validate else (entry, rule, turn, staged)
             if key not in candidate.verdicts:
                 if alone is None:
                     pre = candidate.paths[0].joints[0] + rotation
@@ -1399,7 +1405,7 @@ class FetchPlanner:
                     rule(trajectory, first, len(trajectory.times) - 1)
 
                 refusal = Refusal(error, again)
-                return (refusal, None) if k == 0 else (None, refusal)
+                return (refusal, None) if rule == validate else (None, refusal)
         return None, None
 
     def _start_refusal(self, begin: np.ndarray, staged: tuple, slot: Slot):
