@@ -1345,10 +1345,12 @@ class FetchPlanner:
         planning every slot of both cells to every destination) and a refused one needs no
         validation (a chain refused by both counts as refused by the check); both on the fixed
         part alone (a trajectory from the pre-grasp, without the shift's whole turns: those
-        rules judge by positions, the same after whole turns) and remembered, a refusal too. A
-        check with check_range_turned that passed the chain at another rotation judges it
-        there (the pairs the turn changes: the hand and fingers). A line of the fixed part
-        that cannot be sampled within the joint limits is validation's refusal. fetch() gives
+        rules judge by positions, the same after whole turns) and remembered, a refusal too
+        (one that stands at every tool rotation, by the check's holds_when_turned, for all
+        of them). A check with check_range_turned that passed the chain at another rotation
+        judges it there (the pairs the turn changes: the hand and fingers). A line of the
+        fixed part that cannot be sampled within the joint limits is validation's refusal.
+        fetch() gives
         the fetch itself, on which a refusal is found again when reported, to name its time
         there. hints: the plan's refusals of faster chains that stand at every tool rotation,
         passed to a check with holds_when_turned (its check_range takes them as hints: it may
@@ -1360,17 +1362,19 @@ class FetchPlanner:
             (
                 check.check_range,
                 getattr(check, 'check_range_turned', None),
-                hasattr(check, 'holds_when_turned'),
+                getattr(check, 'holds_when_turned', None),
             )
             for check in self.checks
             if hasattr(check, 'check_range')
-        ] + [(validate, None, False)]
+        ] + [(validate, None, None)]
         if candidate.verdicts.get(validated) is not None:
             rules = rules[-1:]  # validation's refusal, remembered
         rotation, turn = rotation_of(shift), rotation_key(shift)
         alone = None
-        for rule, turned, hinted in rules:
+        for rule, turned, holds_when_turned in rules:
             key = validated if rule == validate else (entry, rule, turn, staged)
+            if (entry, rule, None, staged) in candidate.verdicts:
+                key = (entry, rule, None, staged)  # a refusal standing at every rotation
             if key not in candidate.verdicts:
                 if alone is None:
                     pre = candidate.paths[0].joints[0] + rotation
@@ -1388,12 +1392,14 @@ class FetchPlanner:
                 try:
                     if passed:
                         turned(alone, 0, len(alone.times) - 1)
-                    elif hinted and hints:
+                    elif holds_when_turned and hints:
                         rule(alone, 0, len(alone.times) - 1, hints=tuple(hints))
                     else:
                         rule(alone, 0, len(alone.times) - 1)
                     candidate.verdicts[key] = None
                 except PlanningError as exc:
+                    if holds_when_turned and holds_when_turned(exc):
+                        key = (entry, rule, None, staged)
                     candidate.verdicts[key] = exc
             error = candidate.verdicts[key]
             if error is not None:

@@ -954,6 +954,43 @@ def test_validation_judges_a_chain_once_for_every_tool_rotation(planner, fresh):
     assert refused  # the long column's fastest chains: refused by the check
 
 
+def test_a_refusal_standing_at_every_tool_rotation_is_not_judged_again(planner, fresh):
+    """The long column's fastest chains are refused for the carried column, which no tool
+    rotation moves: a plan from a start that takes them at other rotations checks none again."""
+    spec = planner.parts['long_column']
+    checker = next(c for c in planner.checks if hasattr(c, 'holds_when_turned'))
+    planner.cache.clear()
+    planner.grasps.pop((planner.task, 'long_column', spec.slots[0].name))
+    refused, checked = [], []
+
+    def recording(trajectory, first, last, hints=()):
+        if trajectory.waypoint('pre_grasp').index:  # a free segment
+            return original(trajectory, first, last, hints)
+        grasp = np.remainder(trajectory.waypoint('grasp').positions[:5], kinematics.TWO_PI)
+        chain = np.append(grasp, np.linalg.norm(trajectory.velocities[0]))  # and entry speed
+        checked.append(chain)
+        try:
+            original(trajectory, first, last, hints)
+        except CollisionError as error:
+            if checker.holds_when_turned(error):
+                refused.append(chain)
+            raise
+
+    original = checker.check_range
+    checker.check_range = recording
+    try:
+        planner.plan('long_column', slot=0)
+        assert refused
+        checked.clear()
+        start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, 120])
+        fetch = planner.plan('long_column', start, slot=0)
+    finally:
+        del checker.check_range
+    assert not [q for q in checked if any(np.allclose(q, r, atol=1e-9) for r in refused)]
+    planner.validate(fetch)
+    checker(fetch)
+
+
 def test_a_chain_refused_at_one_tool_rotation_is_still_tried_at_the_others(planner):
     """A check that refuses some hand orientations (as a finger collision would) leaves the
     chain's other rotations: each start gets a fetch, as fast as without the check."""
