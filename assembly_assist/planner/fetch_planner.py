@@ -1256,10 +1256,10 @@ class FetchPlanner:
         """The fastest validated fetch every check accepts, or the first check's Refusal.
 
         The fastest candidates from begin are tried in turn (`_timed`): first
-        their fixed part (pre-grasp to retreat, at the entry speed) by the range checks and
-        validation's rules (`_fixed_refusal`, remembered), then the whole fetch's limits and
-        its free segment; up to CHECKED_TRIES that a range check refuses or that validate
-        are offered to the checks. A fixed part refused for bodies that no tool rotation
+        their fixed part (pre-grasp to retreat, at the entry speed) by validation's rules and
+        the range checks (`_fixed_refusal`, remembered), then the whole fetch's limits and
+        its free segment; up to CHECKED_TRIES whose fixed part validates are offered to the
+        checks. A fixed part refused for bodies that no tool rotation
         moves (a check's holds_when_turned) is not offered at the chain's other rotations
         (only the hand and fingers turn with joint 6), and the refusal is a hint to the
         next chains' checks. Raises PlanningError when none validates.
@@ -1341,26 +1341,23 @@ class FetchPlanner:
         The rules, on the fixed part alone (a trajectory from the pre-grasp, without the
         shift's whole turns: they judge by positions, the same after whole turns), each
         verdict remembered, a refusal too:
-        - each check's check_range, once per candidate, entry speed, tool rotation (the
+        - validation's rules by forward kinematics (`_check_samples`), once per candidate
+          and entry speed (they judge the tool's positions and axis and the part's corners,
+          the same at every rotation). A line of the fixed part that cannot be sampled
+          within the joint limits is validation's refusal;
+        - then each check's check_range, once per candidate, entry speed, tool rotation (the
           rotation part of shift) and staged parts; a refusal that stands at every tool
           rotation (the check's holds_when_turned) once for all of them. A check with
           check_range_turned that passed the chain at another rotation judges it there (the
           pairs the turn changes: the hand and fingers). hints: the plan's refusals of
           faster chains that stand at every rotation, passed to a check with
-          holds_when_turned (which may then name a later collision than the earliest);
-        - then validation's rules by forward kinematics (`_check_samples`), once per
-          candidate and entry speed (they judge the tool's positions and axis and the part's
-          corners, the same at every rotation). The checks come first: validation passes
-          almost every chain (all 331 judged in planning every slot of both cells to every
-          destination), and a refused one needs none (a chain refused by both counts as
-          refused by the check). A line of the fixed part that cannot be sampled within the
-          joint limits is validation's refusal.
+          holds_when_turned (which may then name a later collision than the earliest).
         fetch() gives the fetch itself, on which a refusal is found again when reported, to
         name its time there (and the earliest collision).
         """
         validate = self._check_samples
         validated = (entry, validate, None, ())  # at every rotation (joint 6 turned)
-        rules = [
+        rules = [(validate, None, None)] + [
             (
                 check.check_range,
                 getattr(check, 'check_range_turned', None),
@@ -1368,9 +1365,7 @@ class FetchPlanner:
             )
             for check in self.checks
             if hasattr(check, 'check_range')
-        ] + [(validate, None, None)]
-        if candidate.verdicts.get(validated) is not None:
-            rules = rules[-1:]  # validation's refusal, remembered
+        ]
         rotation, turn = rotation_of(shift), rotation_key(shift)
         alone = None
         for rule, turned, holds_when_turned in rules:

@@ -922,8 +922,8 @@ def test_another_tool_rotation_of_a_checked_chain_checks_only_the_hand_again(pla
 
 def test_validation_judges_a_chain_once_for_every_tool_rotation(planner, fresh):
     """Validation's verdict on a fixed part holds at every rotation (joint 6 turned): a chain
-    collision-checked at several rotations, and passed at one, is validated once per entry
-    speed; one the check refused wherever it judged it is not validated (checks come first)."""
+    collision-checked at several rotations is validated once per entry speed, before it is
+    checked."""
     spec = planner.parts['long_column']
     planner.cache.clear()
     planner.grasps.pop((planner.task, 'long_column', spec.slots[0].name))
@@ -936,22 +936,17 @@ def test_validation_judges_a_chain_once_for_every_tool_rotation(planner, fresh):
         for skip in (0, 1)
         for line in planner.served_lines(planner.task, spec, spec.slots[0], HANDOVER, 0.0, skip)
     ]
-    several = refused = 0
+    several = 0
     for candidate in (c for line in lines for c in line.timed):
         for entry in candidate.durations:
             keys = [k for k in candidate.verdicts if k[0] == entry]
             checked = {k[2] for k in keys if k[1] != validation}
-            passed = [k for k in keys if k[1] != validation and candidate.verdicts[k] is None]
             validated = [k[2:] for k in keys if k[1] == validation]
             assert validated in ([], [(None, ())])
-            if len(checked) > 1 and passed:
-                several += 1
+            if checked:
                 assert validated == [(None, ())]
-            elif checked and not passed:
-                refused += 1
-                assert validated == []
-    assert several  # some chain was checked at more than one rotation and passed
-    assert refused  # the long column's fastest chains: refused by the check
+            several += len(checked) > 1
+    assert several  # some chain was checked at more than one rotation
 
 
 def test_a_refusal_standing_at_every_tool_rotation_is_not_judged_again(planner, fresh):
