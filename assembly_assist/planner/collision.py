@@ -4,10 +4,11 @@ The arm's shapes are the `<collision>` cylinders and spheres of the URDF, placed
 forward kinematics of its joint tree (the fingers at FINGER_ANGLE); the obstacles are the
 workcell's boxes, the parts left in storage (every slot's part as it stands there, but the
 grasped one and those of its type taken before it in turn) and the parts staged on the tray
-(a fetch's ``staged``: each part's box as it was put down); the carried part is its bounding
-box, held by the tool from the 'grasp' to the 'release' waypoint as it stood in its slot, and
-from the release on an obstacle where it was put down (the person holds it there at the
-handover). Every checked pair keeps ``safety.clearance``.
+(a fetch's ``staged``: each part's box as it was put down); the part to be grasped stands in
+its slot until the 'grasp' waypoint, an obstacle of its own (`to_grasp`); the carried part is
+its bounding box, held by the tool from the 'grasp' to the 'release' waypoint as it stood in
+its slot, and from the release on an obstacle where it was put down (the person holds it there
+at the handover). Every checked pair keeps ``safety.clearance``.
 
 Not every sample is checked. Between two checked samples a and b, no point of a shape moves
 farther than its *sweep bound*, sum_j V_j R_j: V_j is joint j's travel from a to b (the summed
@@ -29,7 +30,8 @@ Allowed contacts (not checked, or checked at zero clearance):
   collision): of the arm's own pairs only SELF_PAIRS are checked;
 - shapes that no arm joint moves (the base, mounted on the table) against obstacles, and the
   fingers among themselves (fixed here);
-- the carried part against the hand and the fingers holding it;
+- the carried part against the hand and the fingers holding it, and the part to be grasped
+  against them from the waypoint before the grasp (they close around it);
 - the carried part against its supports, the workcell's obstacles and the parts in storage
   (never a staged part) within the clearance of it at the grasp (it stands on or in them) from
   the grasp to the next waypoint (the lift), and those within the clearance of it at the
@@ -420,6 +422,7 @@ class CollisionChecker:
         self.tray = {slot.name: slot for slot in workcell.tray}
         self._staged = {}  # (tray slot, part type): its obstacle body and FCL object
         self._stored = {}  # grasped slot (or None): the obstacle bodies and FCL objects in storage
+        self._to_grasp = {}  # storage slot: its part standing there, until the grasp
         self.moving = [i for i, body in enumerate(self.bodies) if body.reach.any()]
         self.turning = {i for i, body in enumerate(self.bodies) if body.reach[-1] > 0.0}
         wanted = {frozenset(pair) for pair in SELF_PAIRS}
@@ -454,18 +457,41 @@ class CollisionChecker:
         """Raise CollisionError if the fetch comes within the clearance of anything."""
         self.check(trajectory)
 
-    def check_range(self, trajectory: Trajectory, first: int, last: int, hints=()) -> None:
+    def check_range(self, trajectory: Trajectory, first: int, last: int) -> None:
         """Raise CollisionError if samples first..last (inclusive) of the fetch collide.
 
         The whole check's verdict on those samples alone (the range check of a FetchPlanner).
-        hints: CollisionErrors of this check on other fetches (a plan's faster chains); the
-        pairs they name that stand at every turn of the last joint (`holds_when_turned`) are
-        searched first, alone, and a collision found there is raised without the other pairs:
-        a collision of those samples, not always the earliest (the fastest chains of a slot
-        are often refused for one pair: the long column against a short column in the rack).
         """
+        self.check(trajectory, first, last)
+
+    def judge_range(self, trajectory: Trajectory, first: int, last: int, hints=()) -> None:
+        """check_range as a FetchPlanner judges a fixed part: one refusal for every tool turn.
+
+        The pairs of bodies the last joint does not move (`holds_when_turned`: neither the
+        hand nor a finger) are searched first, those named by hints (this check's
+        CollisionErrors on the plan's faster chains) before the others, each group to the
+        first round of cuts that finds a collision, which is raised; then the other pairs,
+        to the earliest collision. So a refusal stands at every turn of the last joint
+        whenever some collision of those samples does, whichever comes first and whatever
+        the hints; it may name a later collision than the earliest (the planner finds the
+        earliest again to report it). The fastest chains of a slot are often refused for one
+        pair (the long column against a short column in the rack).
+        """
+        bodies, objects, pairs, q, grid = self._prepared(trajectory, first, last)
         suspects = {(e.body, e.obstacle) for e in hints if self.holds_when_turned(e)}
-        self.check(trajectory, first, last, suspects=suspects)
+        hinted, standing, turning = [], [], []
+        for pair in pairs:
+            if self._turns(pair):
+                turning.append(pair)
+            elif (bodies[pair[0]].label, bodies[pair[1]].label) in suspects:
+                hinted.append(pair)
+            else:
+                standing.append(pair)
+        for group in (hinted, standing):
+            if group:
+                self._search(bodies, objects, group, q, grid, trajectory.times, True)
+        if turning:
+            self._search(bodies, objects, turning, q, grid, trajectory.times)
 
     def holds_when_turned(self, error: PlanningError) -> bool:
         """Whether a refusal of this check stands at every turn of the last joint.
@@ -490,10 +516,11 @@ class CollisionChecker:
 
         A pair is (body, other body, other is an obstacle, segments), each segment an inclusive
         sample range within first..last (None: the fetch's end) with the clearance kept on it
-        (the allowed contacts of the module docstring). The obstacles: the workcell's, then
-        the fetch's staged parts (`obstacles_with`), and from the release on the part as
-        put down. A range that ends by the waypoint before the grasp (a free segment) has
-        only the workcell's obstacles and the staged parts.
+        (the allowed contacts of the module docstring). The obstacles: the workcell's, the
+        parts left in storage and the fetch's staged parts (`obstacles_with`), the part to
+        be grasped standing in its slot until the grasp (`to_grasp`), and from the release on
+        the part as put down. A range that ends by the waypoint before the grasp (a free
+        segment) has no carried part and no part put down.
         """
         q = np.asarray(trajectory.positions, dtype=np.float64)
         end = len(q) - 1
@@ -516,11 +543,12 @@ class CollisionChecker:
         obstacles, obstacle_objects, supports = self.obstacles_with(
             trajectory.staged, trajectory.slot
         )
+        standing, standing_object = self.to_grasp(self._slot(trajectory)[1].name)
         if last <= reaching:
             return (
-                self.bodies + obstacles,
-                self.objects + obstacle_objects,
-                self._free_pairs(len(obstacles), first, last),
+                self.bodies + obstacles + [standing],
+                self.objects + obstacle_objects + [standing_object],
+                self._free_pairs(len(obstacles) + 1, first, last),
             )
         pairs = self._free_pairs(0, 0, end)  # the arm's own
         carried = self._part_body(trajectory, q[grasp])
@@ -569,6 +597,13 @@ class CollisionChecker:
         for i in self.moving:
             since = leaving if self.bodies[i].link in HOLDING_LINKS else release
             pairs.append((i, len(bodies) - 1, True, [(since, end, c)]))
+        # the part to be grasped, standing in its slot until the grasp (the carried part from
+        # there on): the hand and fingers close around it from the waypoint before the grasp
+        bodies.append(standing)
+        objects.append(standing_object)
+        for i in self.moving:
+            until = reaching if self.bodies[i].link in HOLDING_LINKS else grasp
+            pairs.append((i, len(bodies) - 1, True, [(0, until, c)]))
         return bodies, objects, pairs if (first, last) == (0, end) else _cut(pairs, first, last)
 
     def check_free(self, trajectory: Trajectory, staged: tuple = ()) -> CheckStats:
@@ -593,9 +628,14 @@ class CollisionChecker:
         """Check the arm at joints q (6,) as a fetch's free segment starts; raise CollisionError.
 
         The pairs of the free segment (`scene`): the arm's own, and the arm against the
-        workcell's obstacles, the parts in storage when grasped is taken, and the staged parts.
+        workcell's obstacles, the parts in storage when grasped is taken, the part standing
+        in the grasped slot, and the staged parts.
         """
         obstacles, obstacle_objects, _ = self.obstacles_with(staged, grasped)
+        if grasped is not None:
+            standing, standing_object = self.to_grasp(grasped)
+            obstacles = [*obstacles, standing]
+            obstacle_objects = [*obstacle_objects, standing_object]
         return self._search(
             self.bodies + obstacles,
             self.objects + obstacle_objects,
@@ -642,6 +682,23 @@ class CollisionChecker:
             objects.append(found)
         return bodies, objects, supports
 
+    def to_grasp(self, slot: str) -> tuple:
+        """(body, FCL object) of the part standing in a storage slot, to be grasped there.
+
+        Its box in base axes as it stands (exact at quarter-turn yaws), an obstacle of a fetch
+        from that slot until the grasp. Raises PlanningError for a slot of no part type.
+        """
+        if slot not in self._to_grasp:
+            found = [(p, s) for p in self.parts.values() for s in p.slots if s.name == slot]
+            if not found:
+                raise PlanningError(f"no part of task {self.task} stands in slot '{slot}'")
+            spec, place = found[0]
+            self._to_grasp[slot] = _fixed_box(
+                f'{spec.name} in {slot} (to be grasped)',
+                *_standing(spec, place.position, place.yaw),
+            )
+        return self._to_grasp[slot]
+
     def _in_storage(self, grasped: str | None) -> list:
         """(body, FCL object) of each place in storage holding parts when grasped is taken.
 
@@ -683,46 +740,44 @@ class CollisionChecker:
         ]
 
     def check(
-        self,
-        trajectory: Trajectory,
-        first: int = 0,
-        last: int | None = None,
-        turned: bool = False,
-        suspects: set = frozenset(),
+        self, trajectory: Trajectory, first: int = 0, last: int | None = None, turned=False
     ) -> CheckStats:
         """Check samples first..last of a fetch (None: to its end); raise CollisionError.
 
         Returns what the check did. The checked samples start every STEP samples from first.
         turned: only the pairs with a body the last joint moves (`check_range_turned`).
-        suspects: (body, obstacle) labels of pairs searched first, alone, to the first round
-        that finds a collision of one of them, which is raised (`check_range`'s hints).
         """
-        last = len(trajectory.times) - 1 if last is None else last
-        bodies, objects, pairs = self.scene(trajectory, first, last)
+        bodies, objects, pairs, q, grid = self._prepared(trajectory, first, last)
         if turned:
-            pairs = [
-                (a, b, box, segments)
-                for a, b, box, segments in pairs
-                if a in self.turning or (not box and b in self.turning)
-            ]
-        marks = {w.index for w in trajectory.waypoints if first <= w.index <= last}
-        grid = np.array(sorted(set(range(first, last + 1, STEP)) | marks | {last}))
-        q = np.asarray(trajectory.positions, dtype=np.float64)
-        first_suspects = [
-            pair for pair in pairs if (bodies[pair[0]].label, bodies[pair[1]].label) in suspects
-        ]
-        if first_suspects:
-            self._search(bodies, objects, first_suspects, q, grid, trajectory.times, True)
+            pairs = [pair for pair in pairs if self._turns(pair)]
         return self._search(bodies, objects, pairs, q, grid, trajectory.times)
 
-    def _part_body(self, trajectory: Trajectory, at_grasp: np.ndarray) -> _Body:
-        """The carried part's box in the tool frame, as it stood in its slot at the grasp."""
+    def _prepared(self, trajectory: Trajectory, first: int, last: int | None) -> tuple:
+        """The scene of samples first..last, the joint samples, and the first checked ones."""
+        last = len(trajectory.times) - 1 if last is None else last
+        bodies, objects, pairs = self.scene(trajectory, first, last)
+        marks = {w.index for w in trajectory.waypoints if first <= w.index <= last}
+        grid = np.array(sorted(set(range(first, last + 1, STEP)) | marks | {last}))
+        return bodies, objects, pairs, np.asarray(trajectory.positions, dtype=np.float64), grid
+
+    def _turns(self, pair: tuple) -> bool:
+        """Whether a pair has a body the last joint moves (the hand or a finger)."""
+        a, b, box, _ = pair
+        return a in self.turning or (not box and b in self.turning)
+
+    def _slot(self, trajectory: Trajectory) -> tuple:
+        """(part type, slot) a fetch takes its part from; PlanningError if the task has none."""
         spec: PartType = self.parts.get(trajectory.part)
         if spec is None:
             raise PlanningError(f"unknown part '{trajectory.part}' for task {self.task}")
         slot = next((s for s in spec.slots if s.name == trajectory.slot), None)
         if slot is None:
             raise PlanningError(f"part '{spec.name}' has no slot '{trajectory.slot}'")
+        return spec, slot
+
+    def _part_body(self, trajectory: Trajectory, at_grasp: np.ndarray) -> _Body:
+        """The carried part's box in the tool frame, as it stood in its slot at the grasp."""
+        spec, slot = self._slot(trajectory)
         in_slot = _turn(AXIS_Z, np.array([slot.yaw]))[0]
         in_slot[:3, 3] = slot.position + np.array([0.0, 0.0, spec.size[2] / 2.0])
         frame, pose = self.model.placements[TOOL_LINK]

@@ -418,8 +418,9 @@ class FetchPlanner:
     speed on the fixed part alone, whose verdict, a refusal too, is remembered
     (`_fixed_refusal`), like validation's own rules by forward kinematics. Such a check must
     judge a range by its samples' positions alone, the same after whole turns of the joints.
-    One that also has holds_when_turned(error) (whether its refusal stands at every tool
-    rotation) gets the plan's refusals that do as hints: check_range(..., hints=errors).
+    One with holds_when_turned(error) (whether its refusal stands at every tool rotation)
+    has such refusals remembered for every rotation; one with judge_range(trajectory, first,
+    last, hints) judges fixed parts with it (CollisionChecker has both).
     """
 
     def __init__(
@@ -1349,26 +1350,27 @@ class FetchPlanner:
           rotation part of shift) and staged parts; a refusal that stands at every tool
           rotation (the check's holds_when_turned) once for all of them. A check with
           check_range_turned that passed the chain at another rotation judges it there (the
-          pairs the turn changes: the hand and fingers). hints: the plan's refusals of
-          faster chains that stand at every rotation, passed to a check with
-          holds_when_turned (which may then name a later collision than the earliest).
+          pairs the turn changes: the hand and fingers). A check with judge_range judges
+          with it (a refusal that stands at every rotation whenever there is one), given
+          hints: the plan's refusals of faster chains that stand at every rotation.
         fetch() gives the fetch itself, on which a refusal is found again when reported, to
         name its time there (and the earliest collision).
         """
         validate = self._check_samples
         validated = (entry, validate, None, ())  # at every rotation (joint 6 turned)
-        rules = [(validate, None, None)] + [
+        rules = [(validate, None, None, None)] + [
             (
                 check.check_range,
                 getattr(check, 'check_range_turned', None),
                 getattr(check, 'holds_when_turned', None),
+                getattr(check, 'judge_range', None),
             )
             for check in self.checks
             if hasattr(check, 'check_range')
         ]
         rotation, turn = rotation_of(shift), rotation_key(shift)
         alone = None
-        for rule, turned, holds_when_turned in rules:
+        for rule, turned, holds_when_turned, judge in rules:
             key = validated if rule == validate else (entry, rule, turn, staged)
             if (entry, rule, None, staged) in candidate.verdicts:
                 key = (entry, rule, None, staged)  # a refusal standing at every rotation
@@ -1389,8 +1391,8 @@ class FetchPlanner:
                 try:
                     if passed:
                         turned(alone, 0, len(alone.times) - 1)
-                    elif holds_when_turned and hints:
-                        rule(alone, 0, len(alone.times) - 1, hints=tuple(hints))
+                    elif judge is not None:
+                        judge(alone, 0, len(alone.times) - 1, hints=tuple(hints))
                     else:
                         rule(alone, 0, len(alone.times) - 1)
                     candidate.verdicts[key] = None

@@ -401,6 +401,30 @@ def test_an_obstacle_a_hair_beyond_the_clearance_is_no_false_alarm(shelf_planner
     assert clearance > 0.0
 
 
+def test_the_part_to_be_grasped_is_an_obstacle_until_the_grasp(checker, fetch):
+    """Before the grasp the part stands in its slot: every link keeps the clearance from it
+    until the grasp, the hand and fingers until the waypoint before it (then they close around
+    it). At the grasp joints, as a start, the hand is in it."""
+    grasp, pre = fetch.waypoint('grasp').index, fetch.waypoint('pre_grasp').index
+    with pytest.raises(CollisionError, match=r'in short_column_1 \(to be grasped\)'):
+        checker.check_state(fetch.positions[grasp], fetch.staged, fetch.slot)
+    checker.check_state(fetch.positions[0], fetch.staged, fetch.slot)  # home is clear of it
+    bodies, _, pairs = checker.scene(fetch)
+    standing = [i for i, body in enumerate(bodies) if body.label.endswith('(to be grasped)')]
+    label = 'short_column in short_column_1 (to be grasped)'
+    assert [bodies[i].label for i in standing] == [label]
+    segments = {bodies[a].link: s for a, b, _, s in pairs if b == standing[0]}
+    assert set(segments) == {checker.bodies[i].link for i in checker.moving}
+    for link, kept in segments.items():
+        until = pre if link in collision.HOLDING_LINKS else grasp
+        assert kept == [(0, until, checker.clearance)], link
+    free_bodies, _, free = checker.scene(fetch, 0, pre)  # the free segment: to the pre-grasp
+    k = [body.label for body in free_bodies].index(bodies[standing[0]].label)
+    kept = {free_bodies[a].link: s for a, b, _, s in free if b == k}
+    assert kept == {checker.bodies[i].link: [(0, pre, checker.clearance)] for i in checker.moving}
+    assert checker(fetch) is None  # the fetch itself: the hand closes around it
+
+
 def test_the_part_is_exempt_from_its_support_only_while_it_leaves_it(checker, fetch):
     bodies, _, pairs = checker.scene(fetch)
     grasp, release = fetch.waypoint('grasp').index, fetch.waypoint('release').index
@@ -516,8 +540,8 @@ def test_a_workcell_with_overlapping_storage_gets_no_checker(shelf_planner):
 def test_parts_left_in_storage_are_obstacles_but_those_taken_before_in_turn(shelf_planner):
     """Every storage slot holds its part but the grasped one and those of its type taken
     before it in turn (a stack from the top): the shelves below the one taken are one box, an
-    obstacle that supports it, the shelves above it are gone; without a part every slot is
-    full."""
+    obstacle that supports it, the shelves above it are gone (the grasped one stands in its
+    slot until the grasp, a box of its own); without a part every slot is full."""
     checker = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
     fetch = shelf_planner.plan('shelf', slot=2)  # shelf_3, the middle of the stack
     bodies, _, pairs = checker.scene(fetch)
@@ -525,7 +549,7 @@ def test_parts_left_in_storage_are_obstacles_but_those_taken_before_in_turn(shel
     assert stored == {
         'long_column in long_column_1', 'long_column in long_column_2',
         'short_column in short_column_1', 'short_column in short_column_2',
-        'shelf in shelf_4 to shelf_5',
+        'shelf in shelf_4 to shelf_5', 'shelf in shelf_3 (to be grasped)',
     }
     below = next(b for b in bodies if b.label == 'shelf in shelf_4 to shelf_5')
     slot = next(s for s in shelf_planner.parts['shelf'].slots if s.name == 'shelf_5')
@@ -608,37 +632,36 @@ def test_the_turned_check_catches_the_hand_and_leaves_the_rest_to_the_first(shel
             assert checker.check_range_turned(fetch, 0, last) is None
 
 
-def test_hints_search_their_pairs_first_and_never_refuse_a_clear_range(shelf_planner, fetch):
-    """check_range's hints: a pair that refused another fetch at every tool rotation is searched
-    first, and its collision raised though another comes earlier; hints refuse no clear range."""
-    lift, release = fetch.waypoint('lift').index, fetch.waypoint('release').index
-    early, late = lift + (release - lift) // 4, lift + 3 * (release - lift) // 4
-    clear = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
-    elbow = clear.model.link_poses(fetch.positions[late][None])['j2n6s300_link_3'][0][:3, 3]
-    hand = kinematics.forward(shelf_planner.arm, fetch.positions[early])[:3, 3]
-    blocks = [
-        Obstacle('early block', hand + [0, 0, 0.03], np.array([0.04, 0.04, 0.04])),
-        Obstacle('late block', elbow, np.array([0.04, 0.04, 0.04])),
-    ]
+def test_a_judged_range_is_refused_at_every_turn_whenever_some_collision_is(shelf_planner, fetch):
+    """judge_range (the planner's verdict on a fixed part): a collision of bodies the last joint
+    does not move is raised whenever there is one, though the hand's comes earlier, hints or
+    not; hints name the pairs searched first; a clear range stays clear."""
+    beside = fetch.waypoint('pre_grasp').index - 7  # the hand passes it, then the carried part
+    tool = kinematics.forward(shelf_planner.arm, fetch.positions[beside])
+    centre = tool[:3, 3] + tool[:3, :3] @ np.array([0.0, 0.06, 0.0])
+    block = Obstacle('block', centre, np.array([0.02, 0.02, 0.02]))
     checker = CollisionChecker(
-        shelf_planner.arm, with_obstacles(shelf_planner.workcell, blocks), 'shelf_game'
+        shelf_planner.arm, with_obstacles(shelf_planner.workcell, [block]), 'shelf_game'
     )
     last = len(fetch.times) - 1
 
-    def refusal(hints=()):
-        with pytest.raises(CollisionError) as caught:
-            checker.check_range(fetch, 0, last, hints=hints)
+    def refusal(check, *hints):
+        with pytest.raises(CollisionError, match='block') as caught:
+            check(fetch, 0, last, *hints)
         return caught.value
 
-    earliest = refusal()
-    assert earliest.obstacle == 'early block'
+    earliest = refusal(checker.check_range)
+    assert bodies_turning(checker, earliest.body)  # the hand or a finger
     assert earliest.time == pytest.approx(reference(checker, fetch)[1])
-    hint = CollisionError('j2n6s300_link_3', 'late block', 0.0, 0.0, checker.clearance)
-    hinted = refusal([hint])
-    assert (hinted.body, hinted.obstacle) == ('j2n6s300_link_3', 'late block')
-    assert hinted.time > earliest.time
-    assert hinted.distance <= checker.clearance
-    assert clear.check_range(fetch, 0, last, hints=[hint]) is None  # without the blocks
+    for hints in ((), ([earliest],)):  # a hand's refusal is no hint
+        judged = refusal(checker.judge_range, *hints)
+        assert judged.body == 'carried short_column' and checker.holds_when_turned(judged)
+        assert judged.time > earliest.time
+        assert judged.distance <= checker.clearance
+    hint = CollisionError('carried short_column', 'block', 0.0, 0.0, checker.clearance)
+    assert refusal(checker.judge_range, [hint]).body == 'carried short_column'
+    clear = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
+    assert clear.judge_range(fetch, 0, last, [hint]) is None  # without the block
 
 
 def bodies_turning(checker, label):
@@ -761,13 +784,13 @@ def test_the_way_home_goes_around_a_staged_column_when_the_direct_one_is_refused
 
 
 def test_the_way_home_backs_out_along_the_retreat_when_the_hand_cannot_rise(shelf_planner):
-    """A long column put down on tray_1 at the arm's reach, another on tray_2: the direct and
-    the folded ways pass the standing one within the clearance, and the hand cannot rise
+    """A long column put down on tray_2 at the arm's reach, another on tray_1: the direct and
+    the folded ways pass a standing one within the clearance, and the hand cannot rise
     HOME_LIFT straight up; it moves HOME_LIFT back along the tray's retreat direction first."""
     planner = shelf_planner
-    staged = {'tray_2': 'long_column'}
-    start = planner.plan('long_column', slot=0, destination='tray_1', staged=staged)
-    after = dict(staged, tray_1='long_column')
+    staged = {'tray_1': 'long_column'}
+    start = planner.plan('long_column', slot=1, destination='tray_2', staged=staged)
+    after = dict(staged, tray_2='long_column')
     way = planner.plan_home(start.positions[-1], after)
     planner.checks[0].check_free(way, tuple(after.items()))
     tool = kinematics.forward(planner.arm, start.positions[-1])[:3, 3]

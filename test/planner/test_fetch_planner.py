@@ -259,9 +259,9 @@ def test_refusals_of_faster_chains_are_hints_to_the_next_and_change_no_fetch(pla
             super().__init__(*args)
             self.hints, self.use_hints = [], use_hints
 
-        def check_range(self, trajectory, first, last, hints=()):
+        def judge_range(self, trajectory, first, last, hints=()):
             self.hints += list(hints)
-            return super().check_range(trajectory, first, last, hints if self.use_hints else ())
+            return super().judge_range(trajectory, first, last, hints if self.use_hints else ())
 
     fetches = []
     for use_hints in (True, False):
@@ -400,11 +400,11 @@ def test_carry_estimate_counts_joint_1_turning_past_the_release_and_back(planner
 
 def test_a_tray_fetch_also_tries_the_quickest_carry_waypoint_not_only_the_nearest(monkeypatch):
     far = max(load_workcell().tray, key=lambda slot: slot.position[1]).name  # from the rack
-    quickest = FetchPlanner.from_files().plan('long_column', slot=0, destination=far)
+    quickest = FetchPlanner.from_files().plan('short_column', slot=0, destination=far)
     monkeypatch.setattr(fetch_planner, 'PLACE_LINES', 2)
     monkeypatch.setattr(fetch_planner, 'NEAREST', 2)  # the nearest two, as before
     monkeypatch.setattr(fetch_planner, 'carry_estimate', lambda *args: 0.0)  # nearest order
-    nearest = FetchPlanner.from_files().plan('long_column', slot=0, destination=far)
+    nearest = FetchPlanner.from_files().plan('short_column', slot=0, destination=far)
     # the nearest clear points lie beyond the far slot as seen from the rack: joint 1 turns past
     assert quickest.release_time < nearest.release_time - 1.0
 
@@ -959,8 +959,6 @@ def test_a_refusal_standing_at_every_tool_rotation_is_not_judged_again(planner, 
     refused, checked = [], []
 
     def recording(trajectory, first, last, hints=()):
-        if trajectory.waypoint('pre_grasp').index:  # a free segment
-            return original(trajectory, first, last, hints)
         grasp = np.remainder(trajectory.waypoint('grasp').positions[:5], kinematics.TWO_PI)
         chain = np.append(grasp, np.linalg.norm(trajectory.velocities[0]))  # and entry speed
         checked.append(chain)
@@ -971,8 +969,8 @@ def test_a_refusal_standing_at_every_tool_rotation_is_not_judged_again(planner, 
                 refused.append(chain)
             raise
 
-    original = checker.check_range
-    checker.check_range = recording
+    original = checker.judge_range  # how the planner judges fixed parts
+    checker.judge_range = recording
     try:
         planner.plan('long_column', slot=0)
         assert refused
@@ -980,7 +978,7 @@ def test_a_refusal_standing_at_every_tool_rotation_is_not_judged_again(planner, 
         start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, 120])
         fetch = planner.plan('long_column', start, slot=0)
     finally:
-        del checker.check_range
+        del checker.judge_range
     assert not [q for q in checked if any(np.allclose(q, r, atol=1e-9) for r in refused)]
     planner.validate(fetch)
     checker(fetch)
