@@ -31,7 +31,11 @@ Allowed contacts (not checked, or checked at zero clearance):
 - shapes that no arm joint moves (the base, mounted on the table) against obstacles, and the
   fingers among themselves (fixed here);
 - the carried part against the hand and the fingers holding it, and the part to be grasped
-  against them from the waypoint before the grasp (they close around it);
+  against them after the waypoint before the grasp (they close around it). Their shapes
+  are coarser than the hand: link 6's cylinder encloses the finger region, so at the grasp
+  the long column's top, 50 mm above the tool point, is 11 mm inside it, and the open
+  fingertips reach 1.1 mm into a board's edge; a finer hand model would let these pairs be
+  checked at zero clearance instead;
 - the carried part against its supports, the workcell's obstacles and the parts in storage
   (never a staged part) within the clearance of it at the grasp (it stands on or in them) from
   the grasp to the next waypoint (the lift), and those within the clearance of it at the
@@ -598,7 +602,7 @@ class CollisionChecker:
             since = leaving if self.bodies[i].link in HOLDING_LINKS else release
             pairs.append((i, len(bodies) - 1, True, [(since, end, c)]))
         # the part to be grasped, standing in its slot until the grasp (the carried part from
-        # there on): the hand and fingers close around it from the waypoint before the grasp
+        # there on): the hand and fingers close around it after the waypoint before the grasp
         bodies.append(standing)
         objects.append(standing_object)
         for i in self.moving:

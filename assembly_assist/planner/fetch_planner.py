@@ -1259,7 +1259,8 @@ class FetchPlanner:
         The fastest candidates from begin are tried in turn (`_timed`): first
         their fixed part (pre-grasp to retreat, at the entry speed) by validation's rules and
         the range checks (`_fixed_refusal`, remembered), then the whole fetch's limits and
-        its free segment; up to CHECKED_TRIES whose fixed part validates are offered to the
+        its free segment; up to CHECKED_TRIES whose fixed part validates (and, slowed or
+        joined to its free segment, still keeps validation's rules) are offered to the
         checks. A fixed part refused for bodies that no tool rotation
         moves (a check's holds_when_turned) is not offered at the chain's other rotations
         (only the hand and fingers turn with joint 6), and the refusal is a hint to the

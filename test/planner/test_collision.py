@@ -635,33 +635,41 @@ def test_the_turned_check_catches_the_hand_and_leaves_the_rest_to_the_first(shel
 def test_a_judged_range_is_refused_at_every_turn_whenever_some_collision_is(shelf_planner, fetch):
     """judge_range (the planner's verdict on a fixed part): a collision of bodies the last joint
     does not move is raised whenever there is one, though the hand's comes earlier, hints or
-    not; hints name the pairs searched first; a clear range stays clear."""
+    not; the hinted pairs are searched first; a clear range stays clear."""
     beside = fetch.waypoint('pre_grasp').index - 7  # the hand passes it, then the carried part
     tool = kinematics.forward(shelf_planner.arm, fetch.positions[beside])
     centre = tool[:3, 3] + tool[:3, :3] @ np.array([0.0, 0.06, 0.0])
-    block = Obstacle('block', centre, np.array([0.02, 0.02, 0.02]))
+    lift, release = fetch.waypoint('lift').index, fetch.waypoint('release').index
+    clear = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
+    late = fetch.positions[lift + 3 * (release - lift) // 4][None]
+    elbow = clear.model.link_poses(late)['j2n6s300_link_3'][0][:3, 3]
+    blocks = [
+        Obstacle('block', centre, np.array([0.02, 0.02, 0.02])),
+        Obstacle('elbow block', elbow, np.array([0.04, 0.04, 0.04])),
+    ]
     checker = CollisionChecker(
-        shelf_planner.arm, with_obstacles(shelf_planner.workcell, [block]), 'shelf_game'
+        shelf_planner.arm, with_obstacles(shelf_planner.workcell, blocks), 'shelf_game'
     )
     last = len(fetch.times) - 1
 
     def refusal(check, *hints):
-        with pytest.raises(CollisionError, match='block') as caught:
+        with pytest.raises(CollisionError) as caught:
             check(fetch, 0, last, *hints)
         return caught.value
 
     earliest = refusal(checker.check_range)
-    assert bodies_turning(checker, earliest.body)  # the hand or a finger
+    assert earliest.obstacle == 'block' and bodies_turning(checker, earliest.body)
     assert earliest.time == pytest.approx(reference(checker, fetch)[1])
     for hints in ((), ([earliest],)):  # a hand's refusal is no hint
         judged = refusal(checker.judge_range, *hints)
-        assert judged.body == 'carried short_column' and checker.holds_when_turned(judged)
+        assert checker.holds_when_turned(judged)
         assert judged.time > earliest.time
         assert judged.distance <= checker.clearance
-    hint = CollisionError('carried short_column', 'block', 0.0, 0.0, checker.clearance)
-    assert refusal(checker.judge_range, [hint]).body == 'carried short_column'
-    clear = CollisionChecker(shelf_planner.arm, shelf_planner.workcell, 'shelf_game')
-    assert clear.judge_range(fetch, 0, last, [hint]) is None  # without the block
+    for pair in (('carried short_column', 'block'), ('j2n6s300_link_3', 'elbow block')):
+        hint = CollisionError(*pair, 0.0, 0.0, checker.clearance)
+        hinted = refusal(checker.judge_range, [hint])
+        assert (hinted.body, hinted.obstacle) == pair  # searched first
+    assert clear.judge_range(fetch, 0, last, [hint]) is None  # without the blocks
 
 
 def bodies_turning(checker, label):

@@ -927,16 +927,29 @@ def test_validation_judges_a_chain_once_for_every_tool_rotation(planner, fresh):
     spec = planner.parts['long_column']
     planner.cache.clear()
     planner.grasps.pop((planner.task, 'long_column', spec.slots[0].name))
-    for degrees in (0, 60, 120, 180):
-        start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, degrees])
-        planner.validate(planner.plan('long_column', start, slot=0))
-    validation = planner._check_samples
-    lines = [  # the nearest carry waypoint's, whose fastest chains are refused, and the next
-        line
-        for skip in (0, 1)
-        for line in planner.served_lines(planner.task, spec, spec.slots[0], HANDOVER, 0.0, skip)
-    ]
-    several = 0
+    original, fixed_parts = planner._check_samples, []
+
+    def counting(trajectory, first, last):
+        if trajectory.waypoint('pre_grasp').index == 0:  # a fixed part alone
+            fixed_parts.append(trajectory)
+        return original(trajectory, first, last)
+
+    planner._check_samples = counting
+    try:
+        for degrees in (0, 60, 120, 180):
+            start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, degrees])
+            planner.validate(planner.plan('long_column', start, slot=0))
+        validation = planner._check_samples
+        lines = [  # the nearest carry waypoint's (its fastest chains refused), and the next
+            line
+            for skip in (0, 1)
+            for line in planner.served_lines(
+                planner.task, spec, spec.slots[0], HANDOVER, 0.0, skip
+            )
+        ]
+    finally:
+        del planner._check_samples
+    several = validations = 0
     for candidate in (c for line in lines for c in line.timed):
         for entry in candidate.durations:
             keys = [k for k in candidate.verdicts if k[0] == entry]
@@ -946,7 +959,9 @@ def test_validation_judges_a_chain_once_for_every_tool_rotation(planner, fresh):
             if checked:
                 assert validated == [(None, ())]
             several += len(checked) > 1
+            validations += len(validated)
     assert several  # some chain was checked at more than one rotation
+    assert len(fixed_parts) == validations  # each validated once
 
 
 def test_a_refusal_standing_at_every_tool_rotation_is_not_judged_again(planner, fresh):
