@@ -544,16 +544,17 @@ class CollisionChecker:
         reaching, lifted = marks[g], marks[g + 2]  # the waypoints before and after the grasp
         lowering, leaving = marks[r], marks[r + 2]  # and the release
         c = self.clearance
+        self._slot(trajectory)  # a slot of the fetch's part type, or PlanningError
+        if last <= reaching:
+            obstacles, obstacle_objects = self._free_obstacles(trajectory.staged, trajectory.slot)
+            return (
+                self.bodies + obstacles,
+                self.objects + obstacle_objects,
+                self._free_pairs(len(obstacles), first, last),
+            )
         obstacles, obstacle_objects, supports = self.obstacles_with(
             trajectory.staged, trajectory.slot
         )
-        standing, standing_object = self.to_grasp(self._slot(trajectory)[1].name)
-        if last <= reaching:
-            return (
-                self.bodies + obstacles + [standing],
-                self.objects + obstacle_objects + [standing_object],
-                self._free_pairs(len(obstacles) + 1, first, last),
-            )
         pairs = self._free_pairs(0, 0, end)  # the arm's own
         carried = self._part_body(trajectory, q[grasp])
         bodies = self.bodies + [carried] + obstacles
@@ -603,6 +604,7 @@ class CollisionChecker:
             pairs.append((i, len(bodies) - 1, True, [(since, end, c)]))
         # the part to be grasped, standing in its slot until the grasp (the carried part from
         # there on): the hand and fingers close around it after the waypoint before the grasp
+        standing, standing_object = self.to_grasp(trajectory.slot)
         bodies.append(standing)
         objects.append(standing_object)
         for i in self.moving:
@@ -635,11 +637,7 @@ class CollisionChecker:
         workcell's obstacles, the parts in storage when grasped is taken, the part standing
         in the grasped slot, and the staged parts.
         """
-        obstacles, obstacle_objects, _ = self.obstacles_with(staged, grasped)
-        if grasped is not None:
-            standing, standing_object = self.to_grasp(grasped)
-            obstacles = [*obstacles, standing]
-            obstacle_objects = [*obstacle_objects, standing_object]
+        obstacles, obstacle_objects = self._free_obstacles(staged, grasped)
         return self._search(
             self.bodies + obstacles,
             self.objects + obstacle_objects,
@@ -685,6 +683,17 @@ class CollisionChecker:
             bodies.append(body)
             objects.append(found)
         return bodies, objects, supports
+
+    def _free_obstacles(self, staged: tuple, grasped: str | None) -> tuple:
+        """Obstacle bodies and FCL objects of a free segment (before grasped is taken).
+
+        `obstacles_with`'s, then the part standing in the grasped slot (none for None).
+        """
+        bodies, objects, _ = self.obstacles_with(staged, grasped)
+        if grasped is not None:
+            standing, found = self.to_grasp(grasped)
+            bodies, objects = [*bodies, standing], [*objects, found]
+        return bodies, objects
 
     def to_grasp(self, slot: str) -> tuple:
         """(body, FCL object) of the part standing in a storage slot, to be grasped there.
