@@ -123,7 +123,13 @@ safety:
                               # merge, so the part had to be carried far around them)
   max_tilt_deg: 20            # the carried part stays within this of upright
   clearance: 0.01             # m kept between the arm (or the carried part) and every obstacle
-  via_raise: 0.05             # m: a fetch a check refuses is tried once more, lifted this higher
+  via_raise: 0.05             # m: when a check refuses a fetch's candidates, those of the next
+                              # carry waypoint are tried and, apart, those with the whole carry
+                              # (lift and carry waypoints) this much higher; the one released
+                              # sooner is kept. Raised, a long column's lower end passes over the
+                              # short columns and the shelf stack: released at 9.37 s from home,
+                              # not 10.34 s (the next waypoint's); with the lift alone raised,
+                              # the carry still dipped into short_column_1
   obstacles:                  # boxes: centre and size (m), axis-aligned in the base frame; tasks:
                               # only in the cell of these tasks (the column rack of the shelf game)
     - {name: table, centre: [0.30, -0.10, -0.02], size: [1.10, 1.30, 0.04]}
@@ -143,7 +149,12 @@ tasks:
                               # 0.25, y -0.50) and the shelf stack at (0.32, -0.32), 10 of the 72
                               # fetches of this task were refused, all of long columns. The shelf
                               # stack at (0.45, -0.40) cost the shelves 2.7 s from home (a finger
-                              # near short_column_2 refused the quicker grasp rotation)
+                              # near short_column_2 refused the quicker grasp rotation).
+                              # long_column_2 at (0.03, -0.57), nearer the base than at (0.05,
+                              # -0.60): released at the handover from home at 10.54 s, not 12.14
+                              # (near full reach the lift is slow); at (0.05, -0.56) 10.34 s, but
+                              # then 9 of 30 fetches of short_column_1 from random starts were
+                              # refused (a finger or link 4 at long_column_2)
       grasp_height: 0.25
       size: [0.04, 0.04, 0.30]
       approach_distance: 0.10
@@ -151,7 +162,7 @@ tasks:
       tool_rotations_deg: [0, 30, 60, 90, 120, 150, 180, 210, 240, 270, 300, 330]
       slots:
         - {name: long_column_1, position: [-0.05, -0.50, 0.0], yaw_deg: 0}
-        - {name: long_column_2, position: [0.05, -0.60, 0.0], yaw_deg: 0}
+        - {name: long_column_2, position: [0.03, -0.57, 0.0], yaw_deg: 0}
     short_column:             # 0.15 m columns standing in the same rack
       grasp_height: 0.12
       size: [0.04, 0.04, 0.15]

@@ -404,20 +404,20 @@ class Destination:
 class FetchPlanner:
     """Plans fetches of the part types of one task of a workcell for one arm.
 
-    Building it solves (and caches) the candidates of every slot of every task of the
-    workcell to the handover, so a slot the arm cannot reach fails here with a WorkcellError
-    naming it; the candidates to a tray slot are solved on first use (a PlanningError names
-    the slot if none passes). `next_slot[part]` is the index of the slot the next
-    fetch of that part takes (in turn, wrapping around). checks: callables run on every
-    validated fetch (for example collision checks); one raising PlanningError makes the
-    planner check the next fastest validated candidate (up to CHECKED_TRIES), then try once
-    more with the lift waypoint (the start of the carry) raised by safety.via_raise, then
-    fail with the first error if a check refuses those too. A check with a method
-    check_range(trajectory, first, last) (inclusive sample indices; CollisionChecker has one)
-    is run on ranges instead: on each plan's free segment, and once per candidate and entry
-    speed on the fixed part alone, whose verdict, a refusal too, is remembered
-    (`_fixed_refusal`), like validation's own rules by forward kinematics. Such a check must
-    judge a range by its samples' positions alone, the same after whole turns of the joints.
+    Building it solves (and caches) the candidates of every slot of every task of the workcell to
+    the handover, so a slot the arm cannot reach fails here with a WorkcellError naming it; the
+    candidates to a tray slot are solved on first use (a PlanningError names the slot if none
+    passes). `next_slot[part]` is the index of the slot the next fetch of that part takes (in turn,
+    wrapping around). checks: callables run on every validated fetch (for example collision
+    checks); one raising PlanningError makes the planner check the next fastest validated candidate
+    (up to CHECKED_TRIES). If all are refused, it tries the candidates of the next carry waypoint
+    and, apart, those with the whole carry (lift and carry waypoints) raised by safety.via_raise,
+    keeps the one that releases sooner, and fails with the first error if a check refuses all of
+    them. A check with a method check_range(trajectory, first, last) (inclusive sample indices;
+    CollisionChecker has one) is run on ranges instead: on each plan's free segment, and once per
+    candidate and entry speed on the fixed part alone, whose verdict, a refusal too, is remembered
+    (`_fixed_refusal`), like validation's own rules by forward kinematics. Such a check must judge
+    a range by its samples' positions alone, the same after whole turns of the joints.
     One with holds_when_turned(error) (whether its refusal stands at every tool rotation)
     has such refusals remembered for every rotation; one with judge_range(trajectory, first,
     last, hints) judges fixed parts with it (CollisionChecker has both).
@@ -519,9 +519,9 @@ class FetchPlanner:
     ) -> list:
         """The cached carry waypoints (ServedLine) of a slot and destination.
 
-        raise_by: the carry raised by this (m); skip: the nearest carry waypoints with
-        candidates left out (the next ones taken instead). The carry waypoints are solved
-        once for every skip (`_served_lines`, cached under the key without skip).
+        raise_by: the carry (its lift and carry waypoints) raised by this (m); skip: the nearest
+        carry waypoints with candidates left out (the next ones taken instead). The carry waypoints
+        are solved once for every skip (`_served_lines`, cached under the key without skip).
         """
         key = (task, part.name, slot.name, destination, raise_by, skip)
         if key in self.cache:
@@ -712,7 +712,7 @@ class FetchPlanner:
             if shared is None
             else shared.offsets
         )
-        offsets = list(nearest)
+        offsets = [offset + np.array([0.0, 0.0, raise_by]) for offset in nearest]
         if destination.base:  # a tray slot: the NEAREST nearest, then the quickest (PLACE_LINES)
             lift = lifted[0, :3, 3]
             offsets[NEAREST:] = sorted(
@@ -1211,8 +1211,9 @@ class FetchPlanner:
         destination: 'handover' or a tray slot name. staged: the parts standing on the tray,
         {tray slot: part type} (None: none), obstacles to the collision check. The trajectory
         ends at rest at the retreat. Raises PlanningError, and returns nothing, when the fetch
-        cannot be planned or a check refuses it (after the candidates of the next carry
-        waypoint, and once more with the lift raised by safety.via_raise).
+        cannot be planned or a check refuses it (and the candidates of the next carry
+        waypoint and those of the carry raised by safety.via_raise: of these the one that
+        releases sooner is kept).
         """
         spec = self._part_type(part)
         begin = self._start_state(start)
@@ -1222,27 +1223,40 @@ class FetchPlanner:
                 f"unknown destination '{destination}' (valid: {', '.join(self.destinations)})"
             )
         placed = self._staged(staged, destination)
-        trajectory = None
-        for raise_by, skip in ((0.0, 0), (0.0, 1), (self.workcell.safety.via_raise, 0)):
-            try:
-                found = self._checked(
-                    spec, spec.slots[index], destination, begin, raise_by, skip, placed
-                )
-            except PlanningError as exc:
-                if trajectory is None:
-                    raise  # the first try: the fetch cannot be planned at all
-                # no further carry waypoint, or none of its (raised) chains fits: the first
-                # refusal names the reason
-                found = Refusal(exc)
-            if isinstance(found, FetchTrajectory):
-                trajectory = found
-                break
-            trajectory = trajectory or found
+        chosen = spec.slots[index]
+        trajectory = self._checked(spec, chosen, destination, begin, 0.0, 0, placed)
         if isinstance(trajectory, Refusal):
-            raise self._start_refusal(begin, placed, spec.slots[index]) or trajectory.error()
+            trajectory = self._retried(spec, chosen, destination, begin, placed, trajectory)
         if slot is None:
             self.next_slot[part] = (index + 1) % len(spec.slots)
         return trajectory
+
+    def _retried(
+        self,
+        spec: PartType,
+        slot: Slot,
+        destination: str,
+        begin: np.ndarray,
+        placed: tuple,
+        refusal: Refusal,
+    ) -> FetchTrajectory:
+        """After a refused first try: the next carry waypoint's fetch or the raised carry's.
+
+        Of the two (safety.via_raise lifts both the lift and the carry waypoint), the one
+        released sooner; PlanningError if both are refused: the start's collision, else the
+        first try's refusal.
+        """
+        found = []
+        for raise_by, skip in ((0.0, 1), (self.workcell.safety.via_raise, 0)):
+            try:
+                tried = self._checked(spec, slot, destination, begin, raise_by, skip, placed)
+            except PlanningError:
+                continue  # no further carry waypoint, or the raised carry unreachable
+            if isinstance(tried, FetchTrajectory):
+                found.append(tried)
+        if not found:
+            raise self._start_refusal(begin, placed, slot) or refusal.error()
+        return min(found, key=lambda t: (t.release_time, t.duration))
 
     def _checked(
         self,

@@ -109,7 +109,8 @@ class Safety:
 
     The person's zone is a ball of ``person_radius`` around the handover and every tray slot;
     ``clearance`` (m) is kept between the arm, or the carried part, and every obstacle;
-    ``via_raise`` (m) raises the carry when a check refuses a fetch, for one more try.
+    ``via_raise`` (m) raises the carry (lift and carry waypoints) when a check refuses a
+    fetch, for one more try.
     """
 
     person_radius: float

@@ -360,6 +360,36 @@ def test_a_refusing_check_gets_other_chains_then_a_raised_carry(planner, fresh):
                 planner.plan('shelf', slot=slot, destination=tray.name)
 
 
+def carry_point(arm, trajectory):
+    return kinematics.forward(arm, trajectory.positions[trajectory.waypoint('carry').index])[:3, 3]
+
+
+def test_after_a_refusal_the_sooner_of_the_next_waypoint_and_the_raised_carry_is_kept():
+    cell = load_workcell()
+    arm = FetchPlanner.from_files().arm
+    first = carry_point(arm, FetchPlanner(cell, arm, 'shelf_game').plan('long_column', slot=0))
+
+    def refuse(trajectory, waypoint=True, raised=False):
+        """The first carry waypoint's chains refused, and those of the next or the raised."""
+        point = carry_point(arm, trajectory)
+        same_place = np.allclose(point[:2], first[:2], atol=1e-3)
+        lifted = point[2] > first[2] + cell.safety.via_raise / 2
+        if same_place and not lifted or (not same_place and not waypoint) or (lifted and raised):
+            raise PlanningError('link j2n6s300_link_3 hits obstacle fake_box')
+
+    def planned(**refused):
+        planner = FetchPlanner(cell, arm, 'shelf_game', checks=[lambda t: refuse(t, **refused)])
+        return planner.plan('long_column', slot=0)
+
+    next_waypoint = planned(raised=True)
+    raised_carry = planned(waypoint=False)
+    kept = planned()
+    assert not np.allclose(carry_point(arm, next_waypoint)[:2], first[:2], atol=1e-3)
+    assert carry_point(arm, raised_carry)[2] == pytest.approx(first[2] + cell.safety.via_raise)
+    assert next_waypoint.release_time != raised_carry.release_time
+    assert kept.release_time == min(next_waypoint.release_time, raised_carry.release_time)
+
+
 def test_a_candidate_whose_lines_break_a_limit_gives_way_to_the_next(monkeypatch):
     usual = FetchPlanner.from_files().plan('short_column', slot=0)
     planner = FetchPlanner.from_files()
@@ -940,11 +970,11 @@ def test_validation_judges_a_chain_once_for_every_tool_rotation(planner, fresh):
             start = planner.workcell.home + np.radians([0, 0, 0, 0, 0, degrees])
             planner.validate(planner.plan('long_column', start, slot=0))
         validation = planner._check_samples
-        lines = [  # the nearest carry waypoint's (its fastest chains refused), and the next
+        lines = [  # the nearest carry waypoint's (its fastest chains refused), the next, raised
             line
-            for skip in (0, 1)
+            for raise_by, skip in ((0.0, 0), (0.0, 1), (planner.workcell.safety.via_raise, 0))
             for line in planner.served_lines(
-                planner.task, spec, spec.slots[0], HANDOVER, 0.0, skip
+                planner.task, spec, spec.slots[0], HANDOVER, raise_by, skip
             )
         ]
     finally:
