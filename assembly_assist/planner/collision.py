@@ -83,6 +83,8 @@ SPINE_POINTS = 9
 #: expanded form (`axis_distances`; measured below 1e-13 m, at worst the square root of a few
 #: ulps of the squared terms, some 3e-8 m, for a centre next to an axis).
 AXIS_ROUNDING = 1e-6
+#: How the carried part's body is named: this, then its part type.
+CARRIED = 'carried '
 #: Links the carried part is never checked against: they hold it.
 HOLDING_LINKS = ('j2n6s300_link_6', 'j2n6s300_end_effector') + tuple(
     f'j2n6s300_link_finger{tip}_{i}' for tip in ('', '_tip') for i in (1, 2, 3)
@@ -506,6 +508,19 @@ class CollisionChecker:
         turning = {self.bodies[i].label for i in self.turning}
         return isinstance(error, CollisionError) and not {error.body, error.obstacle} & turning
 
+    def passes_over(self, error: PlanningError) -> bool:
+        """Whether a refusal of this check is one a carry raised higher may pass over.
+
+        A CollisionError of the carried part with a part standing in storage or on the tray
+        (with the arm, or the workcell's boxes, raising it changes nothing in particular).
+        """
+        fixed = {body.label for body in self.bodies} | {box.label for box in self.obstacles}
+        return (
+            isinstance(error, CollisionError)
+            and error.body.startswith(CARRIED)
+            and error.obstacle not in fixed
+        )
+
     def check_range_turned(self, trajectory: Trajectory, first: int, last: int) -> None:
         """check_range of a motion that passed it with the last joint turned by a constant.
 
@@ -796,7 +811,7 @@ class CollisionChecker:
         frame, pose = self.model.placements[TOOL_LINK]
         tool = self.model.arm_frames(at_grasp[None])[0, frame] @ pose
         shape = Shape(
-            f'carried {spec.name}', 'box', tuple(spec.size), np.linalg.inv(tool) @ in_slot
+            f'{CARRIED}{spec.name}', 'box', tuple(spec.size), np.linalg.inv(tool) @ in_slot
         )
         return self._body(shape.name, TOOL_LINK, shape)
 

@@ -404,23 +404,24 @@ class Destination:
 class FetchPlanner:
     """Plans fetches of the part types of one task of a workcell for one arm.
 
-    Building it solves (and caches) the candidates of every slot of every task of the workcell to
-    the handover, so a slot the arm cannot reach fails here with a WorkcellError naming it; the
-    candidates to a tray slot are solved on first use (a PlanningError names the slot if none
-    passes). `next_slot[part]` is the index of the slot the next fetch of that part takes (in turn,
-    wrapping around). checks: callables run on every validated fetch (for example collision
-    checks); one raising PlanningError makes the planner check the next fastest validated candidate
-    (up to CHECKED_TRIES). If all are refused, it tries the candidates of the next carry waypoint
-    and, apart, those with the whole carry (lift and carry waypoints) raised by safety.via_raise,
-    keeps the one that releases sooner, and fails with the first error if a check refuses all of
+    Building it solves (and caches) the candidates of every slot of every task of the workcell
+    to the handover, so a slot the arm cannot reach fails here with a WorkcellError naming it;
+    the candidates to a tray slot are solved on first use (a PlanningError names the slot if
+    none passes). `next_slot[part]` is the index of the slot the next fetch of that part takes
+    (in turn, wrapping around). checks: callables run on every validated fetch (for example
+    collision checks); one raising PlanningError makes the planner check the next fastest
+    validated candidate (up to CHECKED_TRIES). If all are refused, it tries the candidates of
+    the next carry waypoint, then those with the whole carry (lift and carry waypoints) raised
+    by safety.via_raise (the raised first if a check's passes_over(error) says the carried part
+    may pass over what refused it), and fails with the first error if a check refuses all of
     them. A check with a method check_range(trajectory, first, last) (inclusive sample indices;
-    CollisionChecker has one) is run on ranges instead: on each plan's free segment, and once per
-    candidate and entry speed on the fixed part alone, whose verdict, a refusal too, is remembered
-    (`_fixed_refusal`), like validation's own rules by forward kinematics. Such a check must judge
-    a range by its samples' positions alone, the same after whole turns of the joints.
-    One with holds_when_turned(error) (whether its refusal stands at every tool rotation)
-    has such refusals remembered for every rotation; one with judge_range(trajectory, first,
-    last, hints) judges fixed parts with it (CollisionChecker has both).
+    CollisionChecker has one) is run on ranges instead: on each plan's free segment, and once
+    per candidate and entry speed on the fixed part alone, whose verdict, a refusal too, is
+    remembered (`_fixed_refusal`), like validation's own rules by forward kinematics. Such a
+    check must judge a range by its samples' positions alone, the same after whole turns of the
+    joints. One with holds_when_turned(error) (whether its refusal stands at every tool
+    rotation) has such refusals remembered for every rotation; one with judge_range(trajectory,
+    first, last, hints) judges fixed parts with it (CollisionChecker has these and passes_over).
     """
 
     def __init__(
@@ -1212,8 +1213,7 @@ class FetchPlanner:
         {tray slot: part type} (None: none), obstacles to the collision check. The trajectory
         ends at rest at the retreat. Raises PlanningError, and returns nothing, when the fetch
         cannot be planned or a check refuses it (and the candidates of the next carry
-        waypoint and those of the carry raised by safety.via_raise: of these the one that
-        releases sooner is kept).
+        waypoint and those of the carry raised by safety.via_raise, see `_retried`).
         """
         spec = self._part_type(part)
         begin = self._start_state(start)
@@ -1240,23 +1240,26 @@ class FetchPlanner:
         placed: tuple,
         refusal: Refusal,
     ) -> FetchTrajectory:
-        """After a refused first try: the next carry waypoint's fetch or the raised carry's.
+        """After a refused first try: the next carry waypoint's fetch, or the raised carry's.
 
-        Of the two (safety.via_raise lifts both the lift and the carry waypoint), the one
-        released sooner; PlanningError if both are refused: the start's collision, else the
-        first try's refusal.
+        The raised carry (safety.via_raise lifts both the lift and the carry waypoint) comes
+        first when a check says the carried part may pass over what refused it (its
+        passes_over(error): a part in storage below it), else second. PlanningError if both
+        are refused: the start's collision, else the first try's refusal.
         """
-        found = []
-        for raise_by, skip in ((0.0, 1), (self.workcell.safety.via_raise, 0)):
+        tries = [(0.0, 1), (self.workcell.safety.via_raise, 0)]
+        if any(
+            hasattr(c, 'passes_over') and c.passes_over(refusal.found) for c in self.checks
+        ):
+            tries.reverse()
+        for raise_by, skip in tries:
             try:
                 tried = self._checked(spec, slot, destination, begin, raise_by, skip, placed)
             except PlanningError:
                 continue  # no further carry waypoint, or the raised carry unreachable
             if isinstance(tried, FetchTrajectory):
-                found.append(tried)
-        if not found:
-            raise self._start_refusal(begin, placed, slot) or refusal.error()
-        return min(found, key=lambda t: (t.release_time, t.duration))
+                return tried
+        raise self._start_refusal(begin, placed, slot) or refusal.error()
 
     def _checked(
         self,

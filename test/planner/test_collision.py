@@ -686,6 +686,34 @@ def test_a_refusal_holds_at_every_tool_rotation_unless_the_hand_or_a_finger_is_i
     assert not checker.holds_when_turned(PlanningError('some other check'))
 
 
+
+def test_a_raised_carry_may_pass_over_a_part_in_storage_or_on_the_tray_only(checker):
+    bodies, _, _ = checker.obstacles_with((('tray_1', 'shelf'),), 'long_column_1')
+    parts = [body.label for body in bodies if body not in checker.obstacles]
+    assert {'short_column in short_column_1', 'shelf staged on tray_1'} <= set(parts)
+    for label in parts:
+        assert checker.passes_over(CollisionError('carried long_column', label, 6.0, 0.009, 0.01))
+        assert not checker.passes_over(CollisionError('j2n6s300_link_3', label, 6.0, 0.0, 0.01))
+    for label in ('table', 'storage_rack', 'person', 'j2n6s300_link_2'):
+        assert not checker.passes_over(CollisionError('carried long_board', label, 1, 0.0, 0.01))
+    assert not checker.passes_over(PlanningError('some other check'))
+
+
+def test_the_long_column_is_carried_over_the_short_columns(shelf_planner, checker):
+    """Its first carry waypoint's chains pass short_column_1 low: the raised carry comes first."""
+    unchecked = FetchPlanner(shelf_planner.workcell, shelf_planner.arm, 'shelf_game')
+    low, planned = (p.plan('long_column', slot=0) for p in (unchecked, shelf_planner))
+    with pytest.raises(CollisionError, match='carried long_column .* short_column_1'):
+        checker(low)
+    carry = [
+        kinematics.forward(shelf_planner.arm, t.positions[t.waypoint('carry').index])[:3, 3]
+        for t in (low, planned)
+    ]
+    assert carry[1][:2] == pytest.approx(carry[0][:2], abs=1e-3)
+    raised = carry[0][2] + shelf_planner.workcell.safety.via_raise
+    assert carry[1][2] == pytest.approx(raised, abs=1e-3)
+
+
 # --- parts staged on the tray, and the way home ---------------------------------------------
 
 

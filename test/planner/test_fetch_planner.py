@@ -364,30 +364,37 @@ def carry_point(arm, trajectory):
     return kinematics.forward(arm, trajectory.positions[trajectory.waypoint('carry').index])[:3, 3]
 
 
-def test_after_a_refusal_the_sooner_of_the_next_waypoint_and_the_raised_carry_is_kept():
+class FirstWaypointRefused:
+    """Refuses the chains of the first carry waypoint (as found without checks), not raised.
+
+    passes_over: what the check answers to the planner's question after the refusal.
+    """
+
+    def __init__(self, arm, first, passes_over):
+        self.arm, self.first, self.over = arm, first, passes_over
+
+    def __call__(self, trajectory):
+        point = carry_point(self.arm, trajectory)
+        if np.allclose(point, self.first, atol=1e-3):
+            raise PlanningError('link j2n6s300_link_3 hits obstacle fake_box')
+
+    def passes_over(self, error):
+        return self.over
+
+
+def test_after_a_refusal_the_raised_carry_comes_first_when_a_check_says_it_may_pass_over():
     cell = load_workcell()
     arm = FetchPlanner.from_files().arm
     first = carry_point(arm, FetchPlanner(cell, arm, 'shelf_game').plan('long_column', slot=0))
-
-    def refuse(trajectory, waypoint=True, raised=False):
-        """The first carry waypoint's chains refused, and those of the next or the raised."""
-        point = carry_point(arm, trajectory)
-        same_place = np.allclose(point[:2], first[:2], atol=1e-3)
-        lifted = point[2] > first[2] + cell.safety.via_raise / 2
-        if same_place and not lifted or (not same_place and not waypoint) or (lifted and raised):
-            raise PlanningError('link j2n6s300_link_3 hits obstacle fake_box')
-
-    def planned(**refused):
-        planner = FetchPlanner(cell, arm, 'shelf_game', checks=[lambda t: refuse(t, **refused)])
-        return planner.plan('long_column', slot=0)
-
-    next_waypoint = planned(raised=True)
-    raised_carry = planned(waypoint=False)
-    kept = planned()
-    assert not np.allclose(carry_point(arm, next_waypoint)[:2], first[:2], atol=1e-3)
-    assert carry_point(arm, raised_carry)[2] == pytest.approx(first[2] + cell.safety.via_raise)
-    assert next_waypoint.release_time != raised_carry.release_time
-    assert kept.release_time == min(next_waypoint.release_time, raised_carry.release_time)
+    points = {}
+    for over in (False, True):
+        check = FirstWaypointRefused(arm, first, over)
+        trajectory = FetchPlanner(cell, arm, 'shelf_game', [check]).plan('long_column', slot=0)
+        points[over] = carry_point(arm, trajectory)
+    assert not np.allclose(points[False][:2], first[:2], atol=1e-3)  # the next waypoint
+    assert points[False][2] == pytest.approx(first[2], abs=1e-3)
+    assert points[True][:2] == pytest.approx(first[:2], abs=1e-3)  # the same, raised
+    assert points[True][2] == pytest.approx(first[2] + cell.safety.via_raise, abs=1e-3)
 
 
 def test_a_candidate_whose_lines_break_a_limit_gives_way_to_the_next(monkeypatch):
