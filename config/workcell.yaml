@@ -124,12 +124,13 @@ safety:
   max_tilt_deg: 20            # the carried part stays within this of upright
   clearance: 0.01             # m kept between the arm (or the carried part) and every obstacle
   via_raise: 0.05             # m: when a check refuses a fetch's candidates, those of the next
-                              # carry waypoint are tried and, apart, those with the whole carry
-                              # (lift and carry waypoints) this much higher; the one released
-                              # sooner is kept. Raised, a long column's lower end passes over the
+                              # carry waypoint are tried, and those with the whole carry (lift
+                              # and carry waypoints) this much higher: first when the carried
+                              # part came too near a part in storage or on the tray, which it
+                              # may pass over. Raised, a long column's lower end passes over the
                               # short columns and the shelf stack: released at 9.37 s from home,
-                              # not 10.34 s (the next waypoint's); with the lift alone raised,
-                              # the carry still dipped into short_column_1
+                              # not 10.34 s (the next waypoint's); with the lift alone raised
+                              # (before), the carry still dipped into short_column_1
   obstacles:                  # boxes: centre and size (m), axis-aligned in the base frame; tasks:
                               # only in the cell of these tasks (the column rack of the shelf game)
     - {name: table, centre: [0.30, -0.10, -0.02], size: [1.10, 1.30, 0.04]}
