@@ -151,23 +151,26 @@ tasks:
                               # fetches of this task were refused, all of long columns. The shelf
                               # stack at (0.45, -0.40) cost the shelves 2.7 s from home (a finger
                               # near short_column_2 refused the quicker grasp rotation).
-                              # long_column_2 at (0.03, -0.57), nearer the base than at (0.05,
-                              # -0.60): released at the handover from home at 10.54 s, not 12.14
-                              # (near full reach the lift is slow); at (0.05, -0.56) 10.34 s, but
+                              # long_column_2 at (0.03, -0.56), nearer the base than at (0.05,
+                              # -0.60): released at the handover from home at 9.96 s, not 11.8
+                              # (near full reach the lift is slow); at (0.05, -0.56) sooner, but
                               # then 9 of 30 fetches of short_column_1 from random starts were
-                              # refused (a finger or link 4 at long_column_2)
+                              # refused (a finger or link 4 at long_column_2); at (0.02, -0.56)
+                              # long_column_1's were refused
       grasp_height: 0.25
       size: [0.04, 0.04, 0.30]
-      approach_distance: 0.10
+      approach_distance: 0.08   # the open fingertips (13.8 mm under the tool) 16 mm over its top at
+                                # the pre-grasp; at 0.10 its fetches took 0.1-0.3 s longer to the
+                                # handover (1.2 s to tray_2), at 0.07 long_column_1's were refused
       lift_height: 0.10
       tool_rotations_deg: [0, 30, 60, 90, 120, 150, 180, 210, 240, 270, 300, 330]
       slots:
         - {name: long_column_1, position: [-0.05, -0.50, 0.0], yaw_deg: 0}
-        - {name: long_column_2, position: [0.03, -0.57, 0.0], yaw_deg: 0}
+        - {name: long_column_2, position: [0.03, -0.56, 0.0], yaw_deg: 0}
     short_column:             # 0.15 m columns standing in the same rack
       grasp_height: 0.12
       size: [0.04, 0.04, 0.15]
-      approach_distance: 0.10
+      approach_distance: 0.06   # as the long column's: 16 mm over its top (at 0.10: 0.4 s longer)
       lift_height: 0.10
       tool_rotations_deg: [0, 30, 60, 90, 120, 150, 180, 210, 240, 270, 300, 330]
       slots:
