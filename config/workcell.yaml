@@ -128,8 +128,8 @@ safety:
                               # and carry waypoints) this much higher: first when the carried
                               # part came too near a part in storage or on the tray, which it
                               # may pass over. Raised, a long column's lower end passes over the
-                              # short columns and the shelf stack: released at 9.37 s from home,
-                              # not 10.34 s (the next waypoint's); with the lift alone raised
+                              # short columns and the shelf stack: released at 9.24 s from home,
+                              # not 10.21 s (the next waypoint's); with the lift alone raised
                               # (before), the carry still dipped into short_column_1
   obstacles:                  # boxes: centre and size (m), axis-aligned in the base frame; tasks:
                               # only in the cell of these tasks (the column rack of the shelf game)

@@ -708,12 +708,16 @@ class FetchPlanner:
         withdrawn_point = point + np.array([0.0, 0.0, rise])
         way = self._retreat_way(withdrawn_point, destination.retreat)
         s_retreat, retreat_targets, withdrawn = retreat_poses(releases, rise, way)
+        hull = part_hull(corners)
         nearest = (
-            self._outside_zones(point, part_hull(corners), destination.approach)
+            self._outside_zones(point, hull, destination.approach)
             if shared is None
             else shared.offsets
         )
-        offsets = [offset + np.array([0.0, 0.0, raise_by]) for offset in nearest]
+        offsets = list(nearest)
+        if raise_by:  # found as for a release raise_by higher, then raised as much
+            up = np.array([0.0, 0.0, raise_by])
+            offsets = [up + o for o in self._outside_zones(point + up, hull, destination.approach)]
         if destination.base:  # a tray slot: the NEAREST nearest, then the quickest (PLACE_LINES)
             lift = lifted[0, :3, 3]
             offsets[NEAREST:] = sorted(
@@ -1242,10 +1246,12 @@ class FetchPlanner:
     ) -> FetchTrajectory:
         """After a refused first try: the next carry waypoint's fetch, or the raised carry's.
 
-        The raised carry (safety.via_raise lifts both the lift and the carry waypoint) comes
-        first when a check says the carried part may pass over what refused it (its
-        passes_over(error): a part in storage below it), else second. PlanningError if both
-        are refused: the start's collision, else the first try's refusal.
+        The raised carry (safety.via_raise lifts both the lift and the carry waypoints, the
+        latter found outside the person zones as for a release that much higher) comes first
+        when a check says the carried part may pass over what refused it (its
+        passes_over(error): a part in storage or on the tray), else second. PlanningError if
+        both are refused or cannot be planned: the start's collision, else the first try's
+        refusal.
         """
         tries = [(0.0, 1), (self.workcell.safety.via_raise, 0)]
         if any(

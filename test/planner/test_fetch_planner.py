@@ -169,6 +169,25 @@ def test_after_a_release_the_hand_rises_straight_off_the_part_then_retreats(plan
         planner.validate(dataclasses.replace(trajectory, positions=twisted))
 
 
+def test_every_carry_waypoint_raised_or_not_keeps_the_part_out_of_the_zones():
+    """The bookcase's boards at the handover: raised by via_raise as they were found, their
+    nearest carry waypoints came 0.18 m from the handover, inside its zone."""
+    planner = FetchPlanner.from_files(task='bookcase')
+    clear = planner.workcell.safety.person_radius + ZONE_MARGIN
+    for name, spec in planner.parts.items():
+        slot = spec.slots[0]
+        hull = fetch_planner.part_hull(
+            fetch_planner.part_corners(spec, slot, fetch_planner.grasp_poses(spec, slot)[:1])
+        )
+        for destination in planner.destinations:
+            for raise_by in (0.0, planner.workcell.safety.via_raise):
+                lines = planner.served_lines('bookcase', spec, slot, destination, raise_by)
+                for candidate in (c for line in lines for c in line.timed):
+                    carry = candidate.poses['carry'][:3, 3] + hull
+                    gaps = np.linalg.norm(carry[:, None] - planner.zones[None], axis=-1)
+                    assert gaps.min() >= clear - 1e-9, (name, destination, raise_by)
+
+
 def test_the_retreat_heads_for_its_waypoint_and_stops_just_out_of_the_zones(planner, fresh):
     clear = planner.workcell.safety.person_radius + ZONE_MARGIN
     lengths = {}
@@ -360,6 +379,33 @@ def test_a_refusing_check_gets_other_chains_then_a_raised_carry(planner, fresh):
                 planner.plan('shelf', slot=slot, destination=tray.name)
 
 
+def test_when_every_try_is_refused_the_first_tries_refusal_is_the_error(planner):
+    arm, via = planner.arm, planner.workcell.safety.via_raise
+    unchecked = FetchPlanner(planner.workcell, arm, 'shelf_game')
+    refusing = FetchPlanner(planner.workcell, arm, 'shelf_game')
+    for part in ('short_column', 'long_column'):  # the next waypoint first, the raised first
+        usual = carry_height(arm, unchecked.plan(part, slot=0))
+
+        def refuse(trajectory, usual=usual):
+            """A different reason for the raised chains and for the others."""
+            raised = carry_height(arm, trajectory) > usual + via / 2
+            raise PlanningError('link j2n6s300_link_3 hits ' + ('raised_box' if raised else 'box'))
+
+        refusing.checks = (refuse, *([] if part == 'short_column' else [Over()]))
+        with pytest.raises(PlanningError, match='hits box$'):
+            refusing.plan(part, slot=0)
+
+
+class Over:
+    """A check that refuses nothing and says every refusal may be passed over."""
+
+    def __call__(self, trajectory):
+        pass
+
+    def passes_over(self, error):
+        return True
+
+
 def carry_point(arm, trajectory):
     return kinematics.forward(arm, trajectory.positions[trajectory.waypoint('carry').index])[:3, 3]
 
@@ -443,7 +489,8 @@ def test_a_tray_fetch_also_tries_the_quickest_carry_waypoint_not_only_the_neares
     monkeypatch.setattr(fetch_planner, 'carry_estimate', lambda *args: 0.0)  # nearest order
     nearest = FetchPlanner.from_files().plan('short_column', slot=0, destination=far)
     # the nearest clear points lie beyond the far slot as seen from the rack: joint 1 turns past
-    assert quickest.release_time < nearest.release_time - 1.0
+    # (11.64 against 12.04 s; 1 s and more before the raised carry was found out of the zones)
+    assert quickest.release_time < nearest.release_time - 0.3
 
 
 class RangeCheck:
@@ -790,7 +837,7 @@ def _share_planner(request):
     yield
 
 
-def test_an_obstacle_in_the_way_is_avoided_by_a_raised_lift_or_named(tmp_path):
+def test_an_obstacle_in_the_way_is_avoided_by_a_raised_carry_or_named(tmp_path):
     """A box over the shelf stack: the fetch, also raised, fails naming the body and the box."""
     data = bundled_yaml()
     data['safety']['obstacles'].append(
