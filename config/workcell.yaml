@@ -179,7 +179,9 @@ tasks:
     shelf:                    # a stack of five 18 mm boards, taken from the top
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.30, 0.018]
-      approach_distance: 0.10
+      approach_distance: 0.06   # the open fingertips 46 mm over the top face at the pre-grasp; at
+                                # 0.10 (before) the releases at the handover from home came
+                                # 0.03-0.37 s later (of the 126 fetches, 1.3 % later in sum)
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
@@ -197,7 +199,7 @@ tasks:
     long_board:               # a stack of two side boards, behind the short boards
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.60, 0.018]
-      approach_distance: 0.10
+      approach_distance: 0.06   # as the shelf game's shelf
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
@@ -206,7 +208,7 @@ tasks:
     short_board:              # a stack of two top/bottom boards
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.40, 0.018]
-      approach_distance: 0.10
+      approach_distance: 0.06   # as the shelf game's shelf
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
@@ -217,7 +219,7 @@ tasks:
                               # m apart, the open fingers came within the clearance of another
       grasp_height: 0.015
       size: [0.03, 0.03, 0.03]
-      approach_distance: 0.08
+      approach_distance: 0.05   # the fingertips 21 mm over its top (0.08 before)
       lift_height: 0.06
       tool_rotations_deg: [0, 90, 180, 270]
       slots:
@@ -226,7 +228,7 @@ tasks:
     shelf:                    # a stack of three shelves
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.38, 0.018]
-      approach_distance: 0.10
+      approach_distance: 0.06   # as the shelf game's shelf
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
