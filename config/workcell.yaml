@@ -76,6 +76,7 @@ handover:                     # tool pose where the person takes the part
                                 # and the storage's side, so the carry waypoint lies near the
                                 # lifted parts and the place line runs from there to the handover:
                                 # from home every slot's release 8.2-8.9 s, 9.08 s median before
+                                # (measured when chosen, before the storage obstacles)
                                 # (from behind, [-0.20, -0.10, 0.05]: 8.2-10.3 s, the bookcase
                                 # shelves over 10 s). Within 0.02 m of it in x and y and 0.01 m
                                 # in z the same; at z -0.08 or -0.12 some parts' nearest carry
@@ -106,8 +107,8 @@ tray:                         # staging tray: parts placed ahead of need, within
   # board's fetch to it after the handover is refused too). The scheduler fills the slots in
   # this order, so the farthest from the storage comes first: a carry to a farther slot passes
   # over the nearer ones, and a 0.30 m column standing on the nearest refused the fetches to
-  # the others (near first, two-stage saved 0.3 % on the shelf game in the simulation, and
-  # 2.2 % far first; the bookcase 3.1 % and 2.4 %).
+  # the others (when this was chosen, near first, two-stage saved 0.3 % on the shelf game in
+  # the simulation, and 2.2 % far first; the bookcase 3.1 % and 2.4 %).
   slots:
     - {name: tray_1, position: [0.47, 0.42, 0.02], yaw_deg: 90}
     - {name: tray_2, position: [0.47, 0.22, 0.02], yaw_deg: 90}
@@ -153,10 +154,11 @@ tasks:
                               # near short_column_2 refused the quicker grasp rotation).
                               # long_column_2 at (0.03, -0.56), nearer the base than at (0.05,
                               # -0.60): released at the handover from home at 9.96 s, not 11.8
-                              # (near full reach the lift is slow); at (0.05, -0.56) sooner, but
-                              # then 9 of 30 fetches of short_column_1 from random starts were
-                              # refused (a finger or link 4 at long_column_2); at (0.02, -0.56)
-                              # long_column_1's were refused
+                              # (near full reach the lift is slow; both with the columns'
+                              # approach_distance below); at (0.05, -0.56) sooner, but then 9 of
+                              # 30 fetches of short_column_1 from random starts were refused (a
+                              # finger or link 4 at long_column_2; measured with the approach
+                              # from 0.10 m); at (0.02, -0.56) long_column_1's were refused
       grasp_height: 0.25
       size: [0.04, 0.04, 0.30]
       approach_distance: 0.08   # the open fingertips (13.8 mm under the tool) 16 mm over its top at
@@ -179,9 +181,11 @@ tasks:
     shelf:                    # a stack of five 18 mm boards, taken from the top
       grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
       size: [0.15, 0.30, 0.018]
-      approach_distance: 0.06   # the open fingertips 46 mm over the top face at the pre-grasp; at
-                                # 0.10 (before) the releases at the handover from home came
-                                # 0.03-0.37 s later (of the 126 fetches, 1.3 % later in sum)
+      approach_distance: 0.06   # the open fingertips 46 mm over the top face at the pre-grasp; with
+                                # the boards, shelves and connectors at 0.10 and 0.08 (before) the
+                                # releases at the handover from home came 0.03-0.37 s later (of
+                                # both cells' 126 fetches, 1.3 % later in sum; 11 chained ones
+                                # sooner, one by 1.17 s)
       lift_height: 0.08
       tool_rotations_deg: [0, 180]
       slots:
