@@ -1012,8 +1012,12 @@ class CollisionChecker:
             bounded += len(close)
             # FCL only where its distance can settle the interval: no closer than the bounds
             # allow, and not to be cut anyway (the start is checked again in the first piece).
+            # An interval of one step is never cut: only its start's verdict counts, which
+            # the lower bound settles alone once it exceeds the clearance.
             long = end - start > 1
-            unsure = np.flatnonzero((bound - sweep <= keep) & ~(long & (upper - sweep <= keep)))
+            unsure = np.flatnonzero(
+                np.where(long, (bound - sweep <= keep) & (upper - sweep > keep), bound <= keep)
+            )
             split = long & (bound - sweep <= keep) & (upper - sweep <= keep)
             distance = bound
             asked = zip(p[unsure].tolist(), start[unsure].tolist())
