@@ -79,6 +79,8 @@ STEP = 25
 PARTS = 4
 #: Points along a shape's spine for the lower bound of its distance to an obstacle box.
 SPINE_POINTS = 9
+#: A box's corners in units of its half sizes.
+CORNERS = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
 #: Added to a body's computed distance from a joint axis (m): more than the rounding of the
 #: expanded form (`axis_distances`; measured below 1e-13 m, at worst the square root of a few
 #: ulps of the squared terms, some 3e-8 m, for a centre next to an axis).
@@ -834,7 +836,9 @@ class CollisionChecker:
         thicknesses (lower) or not (upper). A box against an obstacle box (the carried part)
         also has the separation of their bounding boxes, in the base frame and in its own, as
         a lower bound (the gaps between the two boxes' extents along three axes bound their
-        distance from below; exact for boxes parallel to the obstacle). geometry:
+        distance from below; exact for boxes parallel to the obstacle), and the distance of its
+        nearest corner to the obstacle as an upper bound (exact when that corner is nearest,
+        as when the part passes over a stored one). geometry:
         body_geometry of the bodies; a, b (E,) their indices, box (E,) whether b is an
         obstacle box.
         """
@@ -873,6 +877,11 @@ class CollisionChecker:
                 np.linalg.norm(np.maximum(in_own, 0.0), axis=-1),
             )
             lower[k] = np.maximum(lower[k], separated)
+            # its corners are points of it: the nearest one's distance is an upper bound
+            local = (own[:, None] * CORNERS)[..., None]  # (K, 8, 3, 1)
+            corners = centre_a[k, None] + np.matmul(turn[:, None], local)[..., 0]
+            beyond = np.maximum(np.abs(corners - centre_b[k, None]) - other[:, None], 0.0)
+            upper[k] = np.minimum(upper[k], np.sqrt(np.min(np.sum(beyond**2, axis=-1), axis=1)))
         return lower, upper
 
     @staticmethod
