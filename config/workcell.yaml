@@ -179,7 +179,7 @@ tasks:
         - {name: short_column_1, position: [0.15, -0.53, 0.0], yaw_deg: 0}
         - {name: short_column_2, position: [0.25, -0.56, 0.0], yaw_deg: 0}
     shelf:                    # a stack of five 18 mm boards, taken from the top
-      grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
+      grasp_height: 0.018     # the top face: the open fingertips, 13.8 mm below the tool, clear the table
       size: [0.15, 0.30, 0.018]
       approach_distance: 0.06   # the open fingertips 46 mm over the top face at the pre-grasp; with
                                 # the boards, shelves and connectors at 0.10 and 0.08 (before) the
@@ -201,7 +201,7 @@ tasks:
                               # stood before (long boards y -0.57, shelves -0.25), all 88 fetches
                               # were refused (a finger in the next stack or on a connector)
     long_board:               # a stack of two side boards, behind the short boards
-      grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
+      grasp_height: 0.018     # the top face: the open fingertips, 13.8 mm below the tool, clear the table
       size: [0.15, 0.60, 0.018]
       approach_distance: 0.06   # as the shelf game's shelf
       lift_height: 0.08
@@ -210,7 +210,7 @@ tasks:
         - {name: long_board_1, position: [0.05, -0.62, 0.018], yaw_deg: 90}
         - {name: long_board_2, position: [0.05, -0.62, 0.0], yaw_deg: 90}
     short_board:              # a stack of two top/bottom boards
-      grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
+      grasp_height: 0.018     # the top face: the open fingertips, 13.8 mm below the tool, clear the table
       size: [0.15, 0.40, 0.018]
       approach_distance: 0.06   # as the shelf game's shelf
       lift_height: 0.08
@@ -230,7 +230,7 @@ tasks:
         - {name: connector_1, position: [-0.06, -0.40, 0.0], yaw_deg: 0}
         - {name: connector_2, position: [0.03, -0.40, 0.0], yaw_deg: 0}
     shelf:                    # a stack of three shelves
-      grasp_height: 0.018     # the top face: the open fingertips, 13.7 mm below the tool, clear the table
+      grasp_height: 0.018     # the top face: the open fingertips, 13.8 mm below the tool, clear the table
       size: [0.15, 0.38, 0.018]
       approach_distance: 0.06   # as the shelf game's shelf
       lift_height: 0.08
