@@ -309,9 +309,9 @@ class SharedRelease:
     The same for every storage slot of the part at the same yaw (the release poses are the
     grasp's turned to the destination): so solved once for them
     (`FetchPlanner._served_lines`). joints, turn: the release branches at the part's first
-    tool rotation and the release turn of each (`FetchPlanner._branches`); offsets: the
-    carry waypoints outside the person zones, nearest first; retreat_ok: whether the
-    withdraw and the line on to the retreat waypoint were followed from each branch;
+    tool rotation and the release turn of each (`FetchPlanner._branches`); offsets: {carry
+    raised by (m): the carry waypoints outside the person zones, nearest first}; retreat_ok:
+    whether the withdraw and the line on to the retreat waypoint were followed from each branch;
     withdraw_paths: the withdraw's JointPath per branch followed; retreat_ends: the joints at
     the retreat waypoint per branch (the retreat segment's target); places:
     {carry waypoint offset: (place line joints, followed, a JointPath per branch whose place
@@ -323,7 +323,7 @@ class SharedRelease:
 
     joints: np.ndarray
     turn: np.ndarray
-    offsets: list
+    offsets: dict
     retreat_ok: np.ndarray | None = None
     withdraw_paths: dict = field(default_factory=dict)
     retreat_ends: np.ndarray | None = None
@@ -708,16 +708,12 @@ class FetchPlanner:
         withdrawn_point = point + np.array([0.0, 0.0, rise])
         way = self._retreat_way(withdrawn_point, destination.retreat)
         s_retreat, retreat_targets, withdrawn = retreat_poses(releases, rise, way)
-        hull = part_hull(corners)
-        nearest = (
-            self._outside_zones(point, hull, destination.approach)
-            if shared is None
-            else shared.offsets
-        )
-        offsets = list(nearest)
-        if raise_by:  # found as for a release raise_by higher, then raised as much
+        nearest = {} if shared is None else shared.offsets
+        if raise_by not in nearest:  # found as for a release raise_by higher, raised as much
             up = np.array([0.0, 0.0, raise_by])
-            offsets = [up + o for o in self._outside_zones(point + up, hull, destination.approach)]
+            found = self._outside_zones(point + up, part_hull(corners), destination.approach)
+            nearest[raise_by] = [up + offset for offset in found]
+        offsets = list(nearest[raise_by])
         if destination.base:  # a tray slot: the NEAREST nearest, then the quickest (PLACE_LINES)
             lift = lifted[0, :3, 3]
             offsets[NEAREST:] = sorted(

@@ -379,6 +379,16 @@ def test_a_refusing_check_gets_other_chains_then_a_raised_carry(planner, fresh):
                 planner.plan('shelf', slot=slot, destination=tray.name)
 
 
+class Over:
+    """A check that refuses nothing and says every refusal may be passed over."""
+
+    def __call__(self, trajectory):
+        pass
+
+    def passes_over(self, error):
+        return True
+
+
 def test_when_every_try_is_refused_the_first_tries_refusal_is_the_error(planner):
     arm, via = planner.arm, planner.workcell.safety.via_raise
     unchecked = FetchPlanner(planner.workcell, arm, 'shelf_game')
@@ -394,16 +404,6 @@ def test_when_every_try_is_refused_the_first_tries_refusal_is_the_error(planner)
         refusing.checks = (refuse, *([] if part == 'short_column' else [Over()]))
         with pytest.raises(PlanningError, match='hits box$'):
             refusing.plan(part, slot=0)
-
-
-class Over:
-    """A check that refuses nothing and says every refusal may be passed over."""
-
-    def __call__(self, trajectory):
-        pass
-
-    def passes_over(self, error):
-        return True
 
 
 def carry_point(arm, trajectory):
